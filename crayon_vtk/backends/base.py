@@ -1,0 +1,78 @@
+"""The objective-backend interface: what the solver asks of an evaluator of f(X).
+
+A backend holds one *problem* (sample vertices, targets, weights) and evaluates the data
+terms of the paper's objective (section 4.2) for many candidate rigs::
+
+    sums[g] = sum over sample vertices i in group g of  w_i * |min(c_i, 1) - t_i|
+
+with group 0 = hit vertices V_h (f_change) and group 1 = V_other (f_retain); the weights
+already hold 0.7 / |V_h| and 0.1 / |V_other|. ``c_i`` is the intensity of
+:func:`crayon_vtk.shading.shade` with the problem's effects. The barrier term depends only
+on the lights and is added by :mod:`crayon_vtk.objective`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..material import Material
+from ..shading import Effects, LightArrays
+
+
+@dataclass
+class Problem:
+    """Sample vertices of one solve, in the designer's normalised frame.
+
+    Attributes
+    ----------
+    points, normals : (n, 3) float
+    targets : (n,) float, in [0, 1]
+    weights : (n,) float, >= 0
+    groups : (n,) int, 0 for hit vertices, 1 for the V_other sample
+    material : Material
+    eye : (3,) float or None
+    effects : Effects
+    """
+
+    points: np.ndarray
+    normals: np.ndarray
+    targets: np.ndarray
+    weights: np.ndarray
+    groups: np.ndarray
+    material: Material
+    eye: np.ndarray | None
+    effects: Effects
+
+    @property
+    def n(self) -> int:
+        return len(self.points)
+
+
+class ObjectiveBackend:
+    """Base class of objective evaluators. Subclasses implement :meth:`data_terms`."""
+
+    name = "base"
+    #: Whether :meth:`data_terms_and_grad` is available (analytic gradients).
+    has_gradient = False
+
+    def __init__(self):
+        self.problem: Problem | None = None
+        self.evaluations = 0
+
+    def set_problem(self, problem: Problem) -> None:
+        """Upload/keep a problem; later calls evaluate rigs against it."""
+        self.problem = problem
+
+    def data_terms(self, lights: LightArrays, softness: float = 0.0) -> np.ndarray:
+        """(2,) float: weighted |min(c,1) - t| summed over hit and other vertices."""
+        raise NotImplementedError
+
+    def intensities(self, lights: LightArrays, softness: float = 0.0) -> np.ndarray:
+        """(n,) float unclamped intensities of the problem's vertices (agreement checks)."""
+        raise NotImplementedError
+
+    def close(self) -> None:
+        """Release resources (GL objects); the backend may not be used afterwards."""
+        self.problem = None

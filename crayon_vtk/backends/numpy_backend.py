@@ -1,0 +1,67 @@
+"""Reference objective backend: vectorised numpy, float64, with analytic gradients."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..shading import LightArrays, LightGradient, shade
+from .base import ObjectiveBackend
+
+
+class NumpyBackend(ObjectiveBackend):
+    """Evaluates the data terms with :func:`crayon_vtk.shading.shade`.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from crayon_vtk.backends.numpy_backend import NumpyBackend
+    >>> NumpyBackend().name
+    'numpy'
+    """
+
+    name = "numpy"
+    has_gradient = True
+
+    def _shade(self, lights, softness, weights=None):
+        p = self.problem
+        return shade(p.points, p.normals, lights, p.material, p.eye, p.effects, softness=softness, weights=weights)
+
+    def intensities(self, lights: LightArrays, softness: float = 0.0) -> np.ndarray:
+        return self._shade(lights, softness)
+
+    def data_terms(self, lights: LightArrays, softness: float = 0.0) -> np.ndarray:
+        self.evaluations += 1
+        p = self.problem
+        residual = np.abs(np.minimum(self._shade(lights, softness), 1.0) - p.targets) * p.weights
+        return np.bincount(p.groups, residual, minlength=2)
+
+    def data_terms_and_grad(self, lights: LightArrays, softness: float, abs_eps: float):
+        """Smoothed data terms and their gradient.
+
+        ``|r|`` is replaced by ``sqrt(r^2 + eps^2) - eps`` so the gradient exists at r = 0;
+        ``eps = 0`` gives the exact terms (with sign(r) as the subgradient).
+
+        Returns
+        -------
+        sums : (2,) float
+        grad : LightGradient of ``sums.sum()``
+        """
+        self.evaluations += 1
+        p = self.problem
+        c = self._shade(lights, softness)
+        clipped = c < 1.0
+        r = np.where(clipped, c, 1.0) - p.targets
+        if abs_eps > 0:
+            root = np.sqrt(r * r + abs_eps * abs_eps)
+            value = root - abs_eps
+            slope = r / root
+        else:
+            value, slope = np.abs(r), np.sign(r)
+        sums = np.bincount(p.groups, value * p.weights, minlength=2)
+        g = slope * p.weights * clipped
+        _, grad = self._shade(lights, softness, weights=g)
+        return sums, grad
+
+
+def zero_gradient(m: int) -> LightGradient:
+    return LightGradient(np.zeros((m, 3)), np.zeros((m, 3)), np.zeros(m), np.zeros(m))

@@ -1,0 +1,36 @@
+"""The embedded default mesh: a frog skeleton contoured from pyvista's bundled CT labels."""
+
+from __future__ import annotations
+
+import numpy as np
+import pyvista as pv
+
+SKELETON_LABEL = 13
+
+
+def frog_skeleton(target_faces: int = 40_000) -> pv.PolyData:
+    """A real anatomical surface with no download.
+
+    The skeleton label of ``pyvista.examples.load_frog_tissues()`` (shipped in pyvista's
+    wheel) is contoured at half resolution in x and y, its largest component kept, lightly
+    Taubin-smoothed against voxel stairs and decimated to about ``target_faces`` triangles.
+    Takes about a second.
+
+    Examples
+    --------
+    >>> from crayon_vtk.data import frog_skeleton
+    >>> mesh = frog_skeleton(target_faces=20_000)
+    >>> 15_000 < mesh.n_cells < 25_000
+    True
+    """
+    from pyvista import examples
+
+    volume = examples.load_frog_tissues()
+    nx, ny, nz = volume.dimensions
+    sub = volume.extract_subset((0, nx - 1, 0, ny - 1, 0, nz - 1), rate=(2, 2, 1))
+    sub.point_data["skeleton"] = (np.asarray(sub.active_scalars) == SKELETON_LABEL).astype(np.float32)
+    surface = sub.contour([0.5], scalars="skeleton").connectivity("largest")
+    surface = surface.smooth_taubin(n_iter=20)
+    if surface.n_cells > target_faces:
+        surface = surface.decimate(1.0 - target_faces / surface.n_cells)
+    return surface.clean()

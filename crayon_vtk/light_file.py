@@ -1,0 +1,115 @@
+"""Lights JSON files: a versioned list of spotlights, validated whole before anything changes."""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+from pathlib import Path
+
+from .errors import CrayonError, LightFileError
+from .spotlight import Spotlight
+
+FORMAT = "crayon-vtk-lights"
+VERSION = 1
+#: A lights file larger than this is refused unread (a rig is a few hundred bytes a light).
+MAX_FILE_BYTES = 1 << 20
+MAX_LIGHTS = 64
+_LIGHT_KEYS = {"position", "focal_point", "intensity", "cone_angle", "exponent", "attenuation", "color"}
+_REQUIRED = {"position", "focal_point", "intensity", "cone_angle"}
+
+
+def lights_to_json(lights, material=None, extra: dict | None = None) -> str:
+    """Serialise spotlights (and optionally the material) to the JSON text :func:`load_lights` reads."""
+    doc = {"format": FORMAT, "version": VERSION, "lights": [s.to_dict() for s in lights]}
+    if material is not None:
+        doc["material"] = material.to_dict()
+    if extra:
+        doc.update(extra)
+    return json.dumps(doc, indent=2, allow_nan=False)
+
+
+def save_lights(path, lights, material=None) -> Path:
+    """Write ``lights`` to ``path`` atomically (a temporary file renamed into place).
+
+    Examples
+    --------
+    >>> import tempfile, os
+    >>> from crayon_vtk import Spotlight, save_lights, load_lights
+    >>> path = os.path.join(tempfile.mkdtemp(), "rig.json")
+    >>> _ = save_lights(path, [Spotlight(position=(0, 0, 3), focal_point=(0, 0, 0))])
+    >>> load_lights(path)[0].position
+    (0.0, 0.0, 3.0)
+    """
+    path = Path(path)
+    text = lights_to_json(lights, material)
+    tmp = path.with_name(path.name + ".tmp")
+    tmp.write_text(text)
+    os.replace(tmp, path)
+    return path
+
+
+def _reject_constant(value):
+    raise LightFileError(f"non-finite number {value} in lights file")
+
+
+def parse_lights(text: str, source: str = "<string>") -> list[Spotlight]:
+    """Parse and validate a lights JSON document; raise :class:`LightFileError` naming the problem."""
+    try:
+        doc = json.loads(text, parse_constant=_reject_constant)
+    except LightFileError:
+        raise
+    except (ValueError, RecursionError) as exc:
+        raise LightFileError(f"{source}: not valid JSON ({exc})") from None
+    if not isinstance(doc, dict):
+        raise LightFileError(f"{source}: top level must be an object, got {type(doc).__name__}")
+    if doc.get("format") != FORMAT:
+        raise LightFileError(f"{source}: 'format' must be {FORMAT!r}, got {doc.get('format')!r}")
+    version = doc.get("version")
+    if version != VERSION or isinstance(version, bool):
+        raise LightFileError(f"{source}: unsupported version {version!r} (this build reads version {VERSION})")
+    entries = doc.get("lights")
+    if not isinstance(entries, list):
+        raise LightFileError(f"{source}: 'lights' must be a list")
+    if len(entries) > MAX_LIGHTS:
+        raise LightFileError(f"{source}: {len(entries)} lights exceed the limit of {MAX_LIGHTS}")
+    lights = []
+    for i, entry in enumerate(entries):
+        if not isinstance(entry, dict):
+            raise LightFileError(f"{source}: light {i} must be an object")
+        missing = _REQUIRED - set(entry)
+        if missing:
+            raise LightFileError(f"{source}: light {i} lacks {sorted(missing)}")
+        unknown = set(entry) - _LIGHT_KEYS
+        if unknown:
+            raise LightFileError(f"{source}: light {i} has unknown keys {sorted(unknown)}")
+        for key, value in entry.items():
+            if isinstance(value, float) and not math.isfinite(value):
+                raise LightFileError(f"{source}: light {i} {key} is not finite")
+        try:
+            lights.append(Spotlight(**entry))
+        except CrayonError as exc:
+            raise LightFileError(f"{source}: light {i}: {exc}") from None
+    return lights
+
+
+def load_lights(path) -> list[Spotlight]:
+    """Read a lights file written by :func:`save_lights` or ``LightDesigner.save``.
+
+    Raises
+    ------
+    LightFileError
+        Missing, unreadable, oversized, malformed, wrong-version or out-of-range files.
+    """
+    path = Path(path)
+    try:
+        size = path.stat().st_size
+    except OSError as exc:
+        raise LightFileError(f"{path}: cannot read ({exc.strerror})") from None
+    if size > MAX_FILE_BYTES:
+        raise LightFileError(f"{path}: {size} bytes is too large for a lights file")
+    try:
+        text = path.read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError) as exc:
+        raise LightFileError(f"{path}: cannot read ({exc})") from None
+    return parse_lights(text, str(path))

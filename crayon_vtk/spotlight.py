@@ -1,0 +1,194 @@
+"""The positional spotlight that crayon-vtk designs, and its exact mapping to ``vtkLight``."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+
+from .errors import InvalidLightError
+
+#: Largest intensity a light may carry (the solver's barrier keeps designed lights in [0, 1]).
+MAX_INTENSITY = 100.0
+#: Largest Phong exponent of the spot fall-off accepted from outside.
+MAX_EXPONENT = 128.0
+
+
+def _vec3(value, name: str) -> tuple[float, float, float]:
+    try:
+        arr = np.asarray(value, dtype=float).reshape(-1)
+    except (TypeError, ValueError, OverflowError) as exc:
+        raise InvalidLightError(f"{name} must be three numbers, got {value!r}") from exc
+    if arr.shape != (3,):
+        raise InvalidLightError(f"{name} must be three numbers, got shape {arr.shape}")
+    if not np.all(np.isfinite(arr)):
+        raise InvalidLightError(f"{name} must be finite, got {arr.tolist()}")
+    return (float(arr[0]), float(arr[1]), float(arr[2]))
+
+
+def _number(value, name: str, low: float, high: float, *, open_low: bool = False) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.floating, np.integer)):
+        raise InvalidLightError(f"{name} must be a number, got {value!r}")
+    try:
+        value = float(value)
+    except OverflowError:
+        raise InvalidLightError(f"{name} is too large: {value!r}") from None
+    if not math.isfinite(value):
+        raise InvalidLightError(f"{name} must be finite, got {value}")
+    if value < low or value > high or (open_low and value == low):
+        bracket = "(" if open_low else "["
+        raise InvalidLightError(f"{name} must lie in {bracket}{low}, {high}], got {value}")
+    return value
+
+
+@dataclass(frozen=True)
+class Spotlight:
+    """A positional VTK spotlight (scene light).
+
+    Parameters
+    ----------
+    position, focal_point : (3,) float
+        World coordinates; the light points from ``position`` towards ``focal_point``.
+    intensity : float
+        VTK light intensity (one value for diffuse and specular, see :class:`Material`).
+    cone_angle : float
+        Half-angle of the cone in degrees. VTK applies the spot test for angles <= 90 and
+        treats larger angles as an omnidirectional positional light.
+    exponent : float
+        Spot fall-off exponent, ``cos(angle)**exponent`` inside the cone.
+    attenuation : (3,) float
+        Distance attenuation ``1 / (c0 + c1 d + c2 d**2)``; ``(1, 0, 0)`` is none.
+    color : (3,) float
+        Diffuse colour of the light. The lighting model is grey-scale and uses the mean.
+
+    Examples
+    --------
+    >>> from crayon_vtk import Spotlight
+    >>> s = Spotlight(position=(0, 0, 5), focal_point=(0, 0, 0), cone_angle=20)
+    >>> light = s.to_vtk()
+    >>> light.GetConeAngle()
+    20.0
+    >>> Spotlight.from_vtk(light) == s
+    True
+    """
+
+    position: tuple = (0.0, 0.0, 1.0)
+    focal_point: tuple = (0.0, 0.0, 0.0)
+    intensity: float = 0.5
+    cone_angle: float = 30.0
+    exponent: float = 1.0
+    attenuation: tuple = (1.0, 0.0, 0.0)
+    color: tuple = field(default=(1.0, 1.0, 1.0))
+
+    def __post_init__(self):
+        pos = _vec3(self.position, "position")
+        focal = _vec3(self.focal_point, "focal_point")
+        if pos == focal:
+            raise InvalidLightError("position and focal_point coincide: the light has no direction")
+        object.__setattr__(self, "position", pos)
+        object.__setattr__(self, "focal_point", focal)
+        object.__setattr__(self, "intensity", _number(self.intensity, "intensity", 0.0, MAX_INTENSITY))
+        object.__setattr__(self, "cone_angle", _number(self.cone_angle, "cone_angle", 0.0, 180.0, open_low=True))
+        object.__setattr__(self, "exponent", _number(self.exponent, "exponent", 0.0, MAX_EXPONENT))
+        att = _vec3(self.attenuation, "attenuation")
+        if min(att) < 0 or sum(att) <= 0:
+            raise InvalidLightError(f"attenuation must be >= 0 and not all zero, got {att}")
+        object.__setattr__(self, "attenuation", att)
+        color = _vec3(self.color, "color")
+        if min(color) < 0 or max(color) > 1:
+            raise InvalidLightError(f"color components must lie in [0, 1], got {color}")
+        object.__setattr__(self, "color", color)
+
+    # -- derived -------------------------------------------------------------------------
+    @property
+    def direction(self) -> np.ndarray:
+        """(3,) float unit vector from the position towards the focal point."""
+        d = np.subtract(self.focal_point, self.position)
+        return d / np.linalg.norm(d)
+
+    @property
+    def is_spot(self) -> bool:
+        """Whether VTK applies the cone test (cone angle <= 90 degrees)."""
+        return self.cone_angle <= 90.0
+
+    @property
+    def has_attenuation(self) -> bool:
+        return self.attenuation != (1.0, 0.0, 0.0)
+
+    @property
+    def gray(self) -> float:
+        """Intensity times the mean colour: the grey-scale strength the model uses."""
+        return self.intensity * float(np.mean(self.color))
+
+    def replace(self, **changes) -> "Spotlight":
+        """A copy with some fields changed (validated again)."""
+        return replace(self, **changes)
+
+    # -- VTK -----------------------------------------------------------------------------
+    def to_vtk(self):
+        """A ``pv.Light`` (a ``vtkLight``): scene light, positional, with these parameters."""
+        import pyvista as pv
+
+        light = pv.Light(light_type="scene light")
+        light.SetPositional(True)
+        light.SetPosition(*self.position)
+        light.SetFocalPoint(*self.focal_point)
+        light.SetConeAngle(self.cone_angle)
+        light.SetIntensity(self.intensity)
+        light.SetExponent(self.exponent)
+        light.SetAttenuationValues(*self.attenuation)
+        light.SetDiffuseColor(*self.color)
+        light.SetSpecularColor(*self.color)
+        return light
+
+    @classmethod
+    def from_vtk(cls, light) -> "Spotlight":
+        """The exact inverse of :meth:`to_vtk` for any positional ``vtkLight``.
+
+        Raises
+        ------
+        InvalidLightError
+            If the light is not positional (a directional light has no position to design).
+        """
+        if not hasattr(light, "GetPositional"):
+            raise InvalidLightError(f"expected a vtkLight, got {type(light).__name__}")
+        if not light.GetPositional():
+            raise InvalidLightError("only positional lights can be designed; this vtkLight is directional")
+        return cls(
+            position=light.GetPosition(),
+            focal_point=light.GetFocalPoint(),
+            intensity=light.GetIntensity(),
+            cone_angle=light.GetConeAngle(),
+            exponent=light.GetExponent(),
+            attenuation=light.GetAttenuationValues(),
+            color=light.GetDiffuseColor(),
+        )
+
+    # -- JSON ----------------------------------------------------------------------------
+    def to_dict(self) -> dict:
+        return {
+            "position": list(self.position),
+            "focal_point": list(self.focal_point),
+            "intensity": self.intensity,
+            "cone_angle": self.cone_angle,
+            "exponent": self.exponent,
+            "attenuation": list(self.attenuation),
+            "color": list(self.color),
+        }
+
+
+def default_spotlight(center, radius: float) -> Spotlight:
+    """The default lighting: one spotlight on the sphere of lights aimed at the centre.
+
+    It sits on the sphere of lights (radius = bounding-box diagonal ``radius``) up and to the
+    front-right of the model, and its cone is wide enough to cover the whole bounding sphere
+    (half-diagonal ``radius / 2``) with a margin.
+    """
+    center = np.asarray(center, dtype=float)
+    offset = np.array([1.0, 0.5, 1.2])  # from the side of pyvista's default iso camera
+    offset /= np.linalg.norm(offset)
+    position = center + radius * offset
+    # The model fits in a sphere of radius radius/2 at distance radius: half-angle asin(1/2).
+    cone = math.degrees(math.asin(0.5)) * 1.25
+    return Spotlight(position=position, focal_point=center, intensity=1.0, cone_angle=cone)
