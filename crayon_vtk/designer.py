@@ -5,8 +5,19 @@ from __future__ import annotations
 
 import numpy as np
 
-from .errors import InvalidArgumentError, InvalidLightError
+import math
+import time
+from dataclasses import dataclass, field
+
+from .backends.base import Problem
+from .errors import CrayonError, InvalidArgumentError, InvalidLightError, SolveError
 from .light_file import save_lights
+from .light_sphere import LightSphere
+from .objective import DOF_KINDS
+from .sampling import srn_sample
+from .solver import SolveOptions, SolveResult, merge_lights, staged_solve
+from .strokes import MAX_STRENGTH, stroke_from_ids, stroke_from_screen
+from .target import build_target
 from .material import Material
 from .mesh import PreparedMesh
 from .render import mesh_actor, set_scene_lights
@@ -14,6 +25,20 @@ from .shading import Effects, Frame, LightArrays, shade
 from .spotlight import Spotlight, default_spotlight
 
 BACKENDS = ("auto", "numpy", "gpu")
+
+
+@dataclass(frozen=True)
+class DesignState:
+    """One point of the undo history: the rig and its per-light DOF switches."""
+
+    lights: tuple
+    dofs: tuple
+    input: tuple = ()  # the strokes that produced it (for repeat_last)
+
+
+@dataclass
+class _Input:
+    strokes: list = field(default_factory=list)
 
 
 def coerce_lights(lights) -> list[Spotlight]:
@@ -92,6 +117,13 @@ class LightDesigner:
         self._lights = start if lights is not None else [self.default_light()]
         # A default eye for the specular term: pyvista's isometric view direction.
         self.eye = self.prepared.center + self.prepared.diagonal * 1.5 * np.ones(3) / np.sqrt(3.0)
+        self._dofs = [{k: True for k in DOF_KINDS} for _ in self._lights]
+        self.pending_strokes: list = []
+        self._history = [DesignState(tuple(self._lights), tuple(dict(d) for d in self._dofs))]
+        self._cursor = 0
+        self._past_hits = np.zeros(0, int)  # vertices earlier inputs painted: their result is kept
+        self._backend_obj = None
+        self.last_result: SolveResult | None = None
 
     # -- state ---------------------------------------------------------------------------
     @property
@@ -107,6 +139,60 @@ class LightDesigner:
     @lights.setter
     def lights(self, value):
         self._lights = coerce_lights(value)
+        self._dofs = [{k: True for k in DOF_KINDS} for _ in self._lights]
+        self._push_state(())
+
+    # -- degrees of freedom (paper 5.3) ---------------------------------------------------
+    def dofs(self, light_index: int) -> dict:
+        """Which DOFs of a light the solver may change: ``{"position": True, ...}``."""
+        return dict(self._dofs[self._check_index(light_index)])
+
+    def set_dofs(self, light_index: int, **enabled) -> None:
+        """Enable or disable DOFs of one light, e.g. ``set_dofs(0, position=False)``."""
+        i = self._check_index(light_index)
+        unknown = set(enabled) - set(DOF_KINDS)
+        if unknown:
+            raise InvalidArgumentError(f"unknown DOFs {sorted(unknown)}; choose from {DOF_KINDS}")
+        for k, v in enabled.items():
+            if not isinstance(v, (bool, np.bool_)):
+                raise InvalidArgumentError(f"DOF switch {k} must be True or False, got {v!r}")
+            self._dofs[i][k] = bool(v)
+
+    def _check_index(self, i) -> int:
+        if isinstance(i, bool) or not isinstance(i, (int, np.integer)) or not 0 <= i < len(self._lights):
+            raise InvalidArgumentError(f"light index must be in [0, {len(self._lights)}), got {i!r}")
+        return int(i)
+
+    # -- strokes (paper 3) -----------------------------------------------------------------
+    def paint(self, point_ids, pen: str = "bright", strength: float = 1.0) -> np.ndarray:
+        """Mark prepared-mesh vertices to become brighter or darker; returns the ids.
+
+        Examples
+        --------
+        >>> import pyvista as pv, crayon_vtk as cv
+        >>> d = cv.LightDesigner(pv.Sphere())
+        >>> d.paint([0, 1, 2], pen="dark").tolist()
+        [0, 1, 2]
+        """
+        stroke = stroke_from_ids(point_ids, pen, strength, self.prepared.n_points)
+        self.pending_strokes.append(stroke)
+        return stroke.ids
+
+    def stroke(self, xy, camera, window_size, pen: str = "bright", radius_px: float = 10.0) -> np.ndarray:
+        """Paint along a screen polyline (display pixels, VTK y-up) seen through ``camera``.
+
+        Returns the hit vertex ids. Raises :class:`InvalidStrokeError` when the stroke misses
+        the model entirely; partial misses are fine.
+        """
+        if hasattr(camera, "camera") and hasattr(camera.camera, "GetPosition"):
+            camera = camera.camera
+        stroke = stroke_from_screen(self.prepared, xy, camera, window_size, pen, radius_px)
+        self.pending_strokes.append(stroke)
+        self.eye = np.asarray(camera.GetPosition(), dtype=float)
+        return stroke.ids
+
+    def clear_strokes(self) -> None:
+        self.pending_strokes = []
 
     def default_light(self) -> Spotlight:
         return default_spotlight(self.prepared.center, self.prepared.sphere_radius)
@@ -155,5 +241,211 @@ class LightDesigner:
         """Write the lights (and material) to a JSON file that :func:`load_lights` reads."""
         return save_lights(path, self._lights, self.material)
 
-    def solve(self, **options):
-        raise NotImplementedError("the solver arrives with issue 3")
+    # -- solve (paper 4) ------------------------------------------------------------------
+    def solve(self, progress=None, **options) -> SolveResult:
+        """Turn the pending strokes into lights.
+
+        Transactional: if the solve raises, or ends with a degenerate rig (non-finite values,
+        no improvement of f), :attr:`lights`, the history and the pending strokes are left
+        exactly as they were and :attr:`SolveResult.warnings` (or the error) says why.
+
+        Parameters
+        ----------
+        progress : callable (stage: str, fraction: float), optional
+        **options
+            Fields of :class:`SolveOptions` (``method="fast" | "paper"``, ``threshold``, ...).
+
+        Examples
+        --------
+        >>> import pyvista as pv, crayon_vtk as cv
+        >>> d = cv.LightDesigner(pv.Sphere(theta_resolution=30, phi_resolution=30))
+        >>> _ = d.paint(range(0, 60), pen="bright")
+        >>> res = d.solve()
+        >>> res.accepted and len(d.lights) >= 1
+        True
+        """
+        opts = SolveOptions(**options)
+        if not self.pending_strokes:
+            raise SolveError("nothing to solve: paint or stroke first")
+        strokes = list(self.pending_strokes)
+        snapshot = (list(self._lights), [dict(d) for d in self._dofs], list(self._history), self._cursor)
+        try:
+            result = self._solve(strokes, opts, progress)
+        except Exception:
+            self._lights, self._dofs, self._history, self._cursor = snapshot
+            raise
+        self.last_result = result
+        return result
+
+    def _solve(self, strokes, opts: SolveOptions, progress) -> SolveResult:
+        t0 = time.perf_counter()
+        pm, frame = self.prepared, self.frame
+        rng = np.random.default_rng(self.seed)
+        effects = self.effects()
+        current = self.intensities(camera=None)
+        field_ = build_target(current, strokes, pm, falloff=opts.falloff, max_strength=MAX_STRENGTH)
+        warnings = []
+        if len(field_.conflicts):
+            warnings.append(f"{len(field_.conflicts)} vertices painted both bright and dark: left unchanged, not averaged")
+        if field_.adjacent_conflicts:
+            warnings.append(f"bright and dark strokes touch along {field_.adjacent_conflicts} edges: conflicting input")
+        hits = field_.hit_ids
+        if len(hits) == 0:
+            raise SolveError("every painted vertex is painted both bright and dark: no consistent target")
+        others = srn_sample(pm.points - pm.center, hits, pm.edges, opts.n_other, rng, exclude=self._past_hits)
+        kept = np.setdiff1d(self._past_hits, hits)  # earlier inputs' results are retained
+        other = np.concatenate([others, kept]).astype(int)
+        ids = np.concatenate([hits, other])
+        weights = np.concatenate([np.full(len(hits), 0.7 / len(hits)),
+                                  np.full(len(other), 0.1 / max(len(other), 1))])
+        groups = np.concatenate([np.zeros(len(hits), int), np.ones(len(other), int)])
+        problem = Problem(frame.to_local(pm.points[ids]), pm.normals[ids], field_.target[ids], weights, groups,
+                          self.material, frame.to_local(self.eye), effects)
+        backend = self._backend(len(ids))
+        backend.set_problem(problem)
+        evals0 = backend.evaluations
+        bright = field_.hit_sign > 0
+        aim_points = pm.points[hits[bright]] if bright.any() else pm.points[hits]
+
+        def make_sphere():
+            vis = None
+            sel = np.arange(len(hits))
+            if opts.visibility == "rays" or (opts.visibility == "auto" and effects.shadows):
+                from .visibility import bin_visibility
+                sel = rng.choice(len(hits), size=min(len(hits), 32), replace=False)
+                vis = bin_visibility(pm, hits[sel], opts.n_bins)
+            return LightSphere.score(pm.center, pm.sphere_radius, pm.points[hits[sel]], pm.normals[hits[sel]],
+                                     field_.hit_sign[sel], opts.n_bins, vis)
+
+        def compliance(rig):
+            return self._compliance(rig, strokes, field_, current, opts)
+
+        out = staged_solve(self._lights, self._dofs, frame, backend, make_sphere, aim_points, opts, compliance, progress)
+        rig, dofs = out["lights"], out["dofs"]
+        removed = out["removed"]
+        if opts.max_lights is not None and len(rig) > opts.max_lights:
+            n_before = len(rig)
+            rig = merge_lights(rig, opts.max_lights)
+            dofs = [{k: True for k in DOF_KINDS} for _ in rig]
+            removed += n_before - len(rig)
+            warnings.append(f"merged {n_before} lights into {len(rig)} (max_lights)")
+        warnings += out["warnings"]
+        f0, f = out["history"][0], out["f"]
+        accepted = True
+        finite = all(np.all(np.isfinite(np.r_[s.position, s.focal_point, s.intensity, s.cone_angle])) for s in rig)
+        if not finite or not np.isfinite(f):
+            accepted = False
+            warnings.append("rejected: the solve produced non-finite values; lights unchanged")
+        elif not f < f0 - 1e-12 and opts.max_lights is None:
+            accepted = False
+            warnings.append("rejected: f did not decrease; lights unchanged")
+        result = SolveResult(
+            lights=rig, objective=f, history=out["history"], seconds=0.0, stages=out["stages"],
+            added=out["added"], removed=removed, effects=effects, backend=backend.name, warnings=warnings,
+            success=out["success"] and accepted, compliance=out["compliance"],
+            evaluations=backend.evaluations - evals0, method=opts.method, accepted=accepted,
+        )
+        if accepted:
+            self._lights = list(rig)
+            self._dofs = [dict(d) for d in dofs]
+            self._past_hits = np.union1d(self._past_hits, hits)
+            self._push_state(tuple(strokes))
+            self.pending_strokes = []
+        else:
+            result.lights = list(self._lights)
+        result.seconds = time.perf_counter() - t0
+        return result
+
+    def _compliance(self, rig, strokes, field_, current, opts):
+        """Fraction of each stroke's (and pen's) painted vertices that moved as asked."""
+        pm = self.prepared
+        hits = field_.hit_ids
+        arrays = LightArrays.from_spotlights(rig, self.frame)
+        c = np.clip(shade(self.frame.to_local(pm.points[hits]), pm.normals[hits], arrays, self.material,
+                          self.frame.to_local(self.eye), Effects.for_scene(rig, self.material)), 0.0, 1.0)
+        moved = field_.hit_sign * (c - current[hits])
+        asked = np.abs(field_.requested)
+        good = np.where(asked > 0.01, moved >= opts.compliance_margin * asked, moved >= -0.01)
+        index = {v: i for i, v in enumerate(hits)}
+        report = {}
+        for k, s in enumerate(strokes):
+            sel = [index[v] for v in s.ids if v in index]
+            report[f"stroke {k} ({s.pen})"] = float(np.mean(good[sel])) if sel else math.nan
+        ok = True
+        for pen, sign in (("bright", 1.0), ("dark", -1.0)):
+            sel = field_.hit_sign == sign
+            if sel.any():
+                report[pen] = float(np.mean(good[sel]))
+                ok &= report[pen] >= opts.compliance_floor
+        return report, ok
+
+    def _backend(self, n_vertices: int):
+        if self._backend_obj is None or (self.backend == "auto" and self._backend_obj.name == "numpy"):
+            if self.backend == "numpy":
+                from .backends.numpy_backend import NumpyBackend
+
+                self._backend_obj = NumpyBackend()
+            else:
+                from .backends import make_backend
+
+                self._backend_obj = make_backend(self.backend, n_vertices)
+        return self._backend_obj
+
+    # -- history ---------------------------------------------------------------------------
+    def _push_state(self, strokes) -> None:
+        if not hasattr(self, "_history"):
+            return
+        del self._history[self._cursor + 1:]
+        self._history.append(DesignState(tuple(self._lights), tuple(dict(d) for d in self._dofs), tuple(strokes)))
+        self._cursor = len(self._history) - 1
+
+    def _restore(self, state: DesignState) -> None:
+        self._lights = list(state.lights)
+        self._dofs = [dict(d) for d in state.dofs]
+
+    @property
+    def can_undo(self) -> bool:
+        return self._cursor > 0
+
+    @property
+    def can_redo(self) -> bool:
+        return self._cursor < len(self._history) - 1
+
+    def undo(self) -> bool:
+        """Go back to the lights before the last solve; returns False when there is none."""
+        if not self.can_undo:
+            return False
+        self._cursor -= 1
+        self._restore(self._history[self._cursor])
+        return True
+
+    def redo(self) -> bool:
+        """Re-apply a solve undone by :meth:`undo`; returns False when there is none."""
+        if not self.can_redo:
+            return False
+        self._cursor += 1
+        self._restore(self._history[self._cursor])
+        return True
+
+    def repeat_last(self, progress=None, **options) -> SolveResult:
+        """Apply the last solved input again from the current lights (paper 5.3), e.g. when
+        the result looks right in kind but not in amount."""
+        last = next((s.input for s in reversed(self._history[: self._cursor + 1]) if s.input), None)
+        if not last:
+            raise SolveError("no earlier input to repeat")
+        saved = self.pending_strokes
+        self.pending_strokes = list(last)
+        try:
+            result = self.solve(progress=progress, **options)
+        finally:
+            if self.pending_strokes:  # rejected or failed: put the user's strokes back
+                self.pending_strokes = saved
+            else:
+                self.pending_strokes = saved
+        return result
+
+    def close(self) -> None:
+        """Release the objective backend's resources (GL objects for the GPU pass)."""
+        if self._backend_obj is not None:
+            self._backend_obj.close()
+            self._backend_obj = None

@@ -1,0 +1,225 @@
+"""The paper's objective f(X) = 0.7 f_change + 0.1 f_retain + 0.2 f_barrier (section 4.2)
+over a parametrised rig, with analytic gradients through the forward model."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .shading import Frame, LightArrays
+from .spotlight import Spotlight
+
+DOF_KINDS = ("position", "direction", "intensity", "cone")
+#: Designed cone half-angles stay inside VTK's spot range.
+CONE_BOUNDS_DEG = (1.0, 89.0)
+_POLE_MARGIN = 0.05  # radians kept from a chart's poles
+
+
+def _chart(v) -> np.ndarray:
+    """(3, 3) orthonormal rows e1, e2, e3 with e1 = v / |v|: v sits on the chart's equator."""
+    e1 = v / np.linalg.norm(v)
+    helper = np.eye(3)[np.argmin(np.abs(e1))]
+    e2 = helper - (helper @ e1) * e1
+    e2 /= np.linalg.norm(e2)
+    return np.array([e1, e2, np.cross(e1, e2)])
+
+
+def _unit(theta, phi, chart):
+    st, ct, sp, cp = np.sin(theta), np.cos(theta), np.sin(phi), np.cos(phi)
+    u = st * cp * chart[0] + st * sp * chart[1] + ct * chart[2]
+    du_dtheta = ct * cp * chart[0] + ct * sp * chart[1] - st * chart[2]
+    du_dphi = -st * sp * chart[0] + st * cp * chart[1]
+    return u, du_dtheta, du_dphi
+
+
+@dataclass
+class _Light:
+    radius: float
+    pos_chart: np.ndarray
+    dir_chart: np.ndarray
+    angles: np.ndarray  # theta, phi, theta_dir, phi_dir
+    intensity: float
+    cone: float  # radians
+    focal_distance: float
+    source: Spotlight
+
+
+class RigParameters:
+    """Maps a vector ``x`` of enabled DOFs to lights and gradients back to ``x``.
+
+    Each light's position lies on a sphere about the frame's origin (the sphere of lights
+    for new lights) in polar angles ``(theta, phi)``, and its direction is a unit vector in
+    polar angles ``(theta_dir, phi_dir)``: the paper's DOFs. Each light gets its own rotated
+    chart in which it starts on the equator, so the azimuth derivative never vanishes at a
+    pole (DESIGN.md section 6). Intensity and cone (radians) complete the DOFs.
+
+    Parameters
+    ----------
+    lights : list of Spotlight
+    frame : Frame
+    enabled : list of set of str
+        Per light, the enabled kinds among ``DOF_KINDS``.
+    """
+
+    def __init__(self, lights, frame: Frame, enabled):
+        self.frame = frame
+        self.lights = []
+        self.slots = []  # (light index, kind, component)
+        for j, (s, kinds) in enumerate(zip(lights, enabled)):
+            p = frame.to_local(s.position)
+            a = s.direction
+            r = float(np.linalg.norm(p))
+            if r < 1e-9:  # a light at the very centre has no sphere to move on
+                kinds = set(kinds) - {"position"}
+                p = np.array([1e-9, 0.0, 0.0])
+            light = _Light(
+                radius=r, pos_chart=_chart(p), dir_chart=_chart(a),
+                angles=np.array([np.pi / 2, 0.0, np.pi / 2, 0.0]),
+                intensity=s.intensity, cone=np.radians(min(s.cone_angle, 180.0)),
+                focal_distance=float(np.linalg.norm(np.subtract(s.focal_point, s.position))), source=s,
+            )
+            self.lights.append(light)
+            for kind in DOF_KINDS:
+                if kind not in kinds:
+                    continue
+                if kind == "cone" and not s.is_spot:
+                    continue  # an omnidirectional light has no cone to design
+                if kind in ("position", "direction"):
+                    self.slots += [(j, kind, 0), (j, kind, 1)]
+                else:
+                    self.slots.append((j, kind, 0))
+
+    @property
+    def size(self) -> int:
+        return len(self.slots)
+
+    def x0(self) -> np.ndarray:
+        x = np.empty(self.size)
+        for i, (j, kind, comp) in enumerate(self.slots):
+            L = self.lights[j]
+            x[i] = {"position": L.angles[comp], "direction": L.angles[2 + comp],
+                    "intensity": L.intensity, "cone": L.cone}[kind]
+        return x
+
+    def bounds(self, intensity=(0.0, 1.0)) -> list[tuple[float, float]]:
+        out = []
+        for j, kind, comp in self.slots:
+            if kind in ("position", "direction"):
+                out.append((_POLE_MARGIN, np.pi - _POLE_MARGIN) if comp == 0 else (-np.pi, np.pi))
+            elif kind == "intensity":
+                out.append(intensity)
+            else:
+                out.append(tuple(np.radians(CONE_BOUNDS_DEG)))
+        return out
+
+    def _state(self, x):
+        """Per-light (angles, intensity, cone) with x's values filled in."""
+        angles = [L.angles.copy() for L in self.lights]
+        inten = [L.intensity for L in self.lights]
+        cone = [L.cone for L in self.lights]
+        for value, (j, kind, comp) in zip(x, self.slots):
+            if kind == "position":
+                angles[j][comp] = value
+            elif kind == "direction":
+                angles[j][2 + comp] = value
+            elif kind == "intensity":
+                inten[j] = value
+            else:
+                cone[j] = value
+        return angles, np.array(inten), np.array(cone)
+
+    def raw_intensities(self, x) -> np.ndarray:
+        """(m,) intensities before clipping (the barrier acts on these)."""
+        return self._state(x)[1]
+
+    def arrays(self, x) -> tuple[LightArrays, list]:
+        """LightArrays for ``x`` (intensity clipped to >= 0, cone to VTK's range) and the
+        per-light derivative pieces needed by :meth:`chain`."""
+        angles, inten, cone = self._state(x)
+        pos, dirs, pieces = [], [], []
+        for L, ang in zip(self.lights, angles):
+            u, du_t, du_p = _unit(ang[0], ang[1], L.pos_chart)
+            a, da_t, da_p = _unit(ang[2], ang[3], L.dir_chart)
+            pos.append(L.radius * u)
+            dirs.append(a)
+            pieces.append((L.radius * du_t, L.radius * du_p, da_t, da_p))
+        src = [L.source for L in self.lights]
+        att = np.array([s.attenuation for s in src], dtype=float)
+        att[:, 1] *= self.frame.scale
+        att[:, 2] *= self.frame.scale**2
+        color = np.array([np.mean(s.color) for s in src])
+        is_spot = np.array([s.is_spot for s in src])
+        cone_used = np.where(is_spot, np.clip(cone, *np.radians(CONE_BOUNDS_DEG)), cone)
+        arrays = LightArrays(
+            position=np.array(pos), direction=np.array(dirs), intensity=np.maximum(inten, 0.0) * color,
+            cone=cone_used, exponent=np.array([s.exponent for s in src]), attenuation=att, is_spot=is_spot,
+        )
+        return arrays, (pieces, color, inten)
+
+    def chain(self, grad, extra) -> np.ndarray:
+        """Gradient with respect to ``x`` from a :class:`LightGradient` of the same rig."""
+        pieces, color, inten = extra
+        g = np.empty(self.size)
+        for i, (j, kind, comp) in enumerate(self.slots):
+            dp_t, dp_p, da_t, da_p = pieces[j]
+            if kind == "position":
+                g[i] = grad.position[j] @ (dp_t if comp == 0 else dp_p)
+            elif kind == "direction":
+                g[i] = grad.direction[j] @ (da_t if comp == 0 else da_p)
+            elif kind == "intensity":
+                g[i] = grad.intensity[j] * color[j] * (inten[j] >= 0)
+            else:
+                g[i] = grad.cone[j]
+        return g
+
+    def spotlights(self, x) -> list[Spotlight]:
+        """World-frame spotlights for ``x`` (the focal distance of each light is kept)."""
+        arrays, _ = self.arrays(x)
+        _, inten, _ = self._state(x)
+        out = []
+        for j, L in enumerate(self.lights):
+            pos = self.frame.to_world(arrays.position[j]) if L.radius >= 1e-9 else np.asarray(L.source.position)
+            focal = pos + arrays.direction[j] * L.focal_distance
+            cone = float(np.degrees(arrays.cone[j])) if L.source.is_spot else L.source.cone_angle
+            out.append(L.source.replace(position=pos, focal_point=focal, intensity=float(np.clip(inten[j], 0.0, None)), cone_angle=cone))
+        return out
+
+
+class Objective:
+    """f(x) for one problem and one parametrised rig.
+
+    ``weights`` are the paper's [w1, w2, w3] = [0.7, 0.1, 0.2]; w1 and w2 are already folded
+    into the backend problem's per-vertex weights.
+    """
+
+    def __init__(self, backend, params: RigParameters, barrier_weight: float = 0.2):
+        self.backend = backend
+        self.params = params
+        self.barrier_weight = barrier_weight
+
+    def barrier(self, x) -> float:
+        inten = self.params.raw_intensities(x)
+        return float(np.sum(np.maximum(0.0, -inten) + np.maximum(0.0, inten - 1.0)))
+
+    def terms(self, x, softness: float = 0.0) -> np.ndarray:
+        """(3,) f_change, f_retain (both weighted) and the weighted barrier."""
+        arrays, _ = self.params.arrays(x)
+        data = self.backend.data_terms(arrays, softness)
+        return np.array([data[0], data[1], self.barrier_weight * self.barrier(x)])
+
+    def __call__(self, x, softness: float = 0.0) -> float:
+        return float(self.terms(x, softness).sum())
+
+    def value_and_grad(self, x, softness: float, abs_eps: float):
+        """Smoothed f and its analytic gradient (backends with gradients only)."""
+        arrays, extra = self.params.arrays(x)
+        data, grad = self.backend.data_terms_and_grad(arrays, softness, abs_eps)
+        g = self.params.chain(grad, extra)
+        inten = self.params.raw_intensities(x)
+        f = float(data.sum()) + self.barrier_weight * self.barrier(x)
+        gb = self.barrier_weight * (-(inten < 0).astype(float) + (inten > 1).astype(float))
+        for i, (j, kind, _) in enumerate(self.params.slots):
+            if kind == "intensity":
+                g[i] += gb[j]
+        return f, g
