@@ -205,8 +205,10 @@ def shade(
         from the scene (the reduced paths equal the full formula there).
     softness : float
         Width of the smoothed spot edge in cosine units; 0 is VTK's hard cut-off.
-    weights : (n,) float, optional
-        Return the gradient of ``sum(weights * c)`` (a vector-Jacobian product).
+    weights : (n,) float or callable, optional
+        Return the gradient of ``sum(weights * c)`` (a vector-Jacobian product). A callable
+        gets ``c`` and returns the weights, so an objective's derivative by ``c`` can be
+        formed from this same evaluation (one pass for value and gradient).
     jacobian : bool
         Return per-vertex derivatives (memory n * m * 8 floats; for tests and small n).
 
@@ -304,6 +306,8 @@ def shade(
         grad = LightGradient(dP, dA, full(dI), full(dpsi))
         return c, grad
 
+    if callable(weights):
+        weights = weights(c)
     w = np.asarray(weights, dtype=float)[:, None]
     gP = np.einsum("nm,nmk->mk", full(alpha) * w, L) + np.einsum("nm,nk->mk", full(beta) * w, N)
     gP += (full(gamma) * w).sum(axis=0)[:, None] * lights.direction

@@ -45,7 +45,7 @@ class SolveOptions:
     visibility: str = "auto"
     aim: str = "hits"
     max_iter: int = 60
-    tol: float = 1e-7
+    tol: float = 3e-6
     softness_schedule: tuple = (0.03, 0.0)
     abs_eps: float = 1e-3
     fd_step: float = 1e-3

@@ -48,18 +48,20 @@ class NumpyBackend(ObjectiveBackend):
         """
         self.evaluations += 1
         p = self.problem
-        c = self._shade(lights, softness)
-        clipped = c < 1.0
-        r = np.where(clipped, c, 1.0) - p.targets
-        if abs_eps > 0:
-            root = np.sqrt(r * r + abs_eps * abs_eps)
-            value = root - abs_eps
-            slope = r / root
-        else:
-            value, slope = np.abs(r), np.sign(r)
-        sums = np.bincount(p.groups, value * p.weights, minlength=2)
-        g = slope * p.weights * clipped
-        _, grad = self._shade(lights, softness, weights=g)
+        sums = np.zeros(2)
+
+        def dvalue_dc(c):
+            clipped = c < 1.0
+            r = np.where(clipped, c, 1.0) - p.targets
+            if abs_eps > 0:
+                root = np.sqrt(r * r + abs_eps * abs_eps)
+                value, slope = root - abs_eps, r / root
+            else:
+                value, slope = np.abs(r), np.sign(r)
+            sums[:] = np.bincount(p.groups, value * p.weights, minlength=2)
+            return slope * p.weights * clipped
+
+        _, grad = self._shade(lights, softness, weights=dvalue_dc)
         return sums, grad
 
 
