@@ -1,0 +1,516 @@
+"""GPU objective backend: the data terms as a VTK OpenGL fragment pass (paper section 5.1).
+
+Each sample vertex is one texel of a square power-of-two float texture. One fragment pass
+(``glsl/shade_fs.glsl``) evaluates :func:`crayon_vtk.shading.shade` per texel and writes
+``w |min(c, 1) - t|`` into R for hit vertices and G for the V_other sample; a 2x2 sum pass
+(``glsl/reduce_fs.glsl``) then halves the texture ``log2(side)`` (= log4 of the texel count)
+times, and only the final 1x1 texel is read back. Padding texels write 0.
+
+Everything goes through VTK's own OpenGL layer (``vtkTextureObject``,
+``vtkOpenGLFramebufferObject``, the window's shader cache), so the backend runs in its own
+offscreen ``vtkRenderWindow`` (EGL or OSMesa) or inside a plotter's window. Each evaluation
+pushes VTK's GL state and framebuffer bindings and pops them afterwards, so what that window
+shows is unchanged. The GL context belongs to the thread that created it: evaluate from that
+thread.
+"""
+
+from __future__ import annotations
+
+import threading
+from dataclasses import dataclass, field
+from importlib import resources
+
+import numpy as np
+import vtk
+
+from ..errors import BackendUnavailableError
+from ..shading import Effects, LightArrays
+from .base import ObjectiveBackend, Problem
+
+#: Lights per shader pass; a rig with more is evaluated in several passes whose
+#: intensities are accumulated before the clamp (the clamp makes data terms non-additive).
+MAX_LIGHTS = 16
+#: Oldest OpenGL with GLSL 1.50, texelFetch and float render targets.
+MIN_GL_VERSION = (3, 2)
+
+_FLOAT = vtk.VTK_FLOAT
+
+
+def _shader_source(name: str) -> str:
+    return resources.files("crayon_vtk.glsl").joinpath(name).read_text(encoding="utf-8")
+
+
+def texture_side(n: int) -> int:
+    """Side of the smallest power-of-two square texture with at least ``n`` texels.
+
+    Examples
+    --------
+    >>> [texture_side(n) for n in (0, 1, 2, 4, 5, 16, 17)]
+    [1, 1, 2, 2, 4, 4, 8]
+    """
+    side = 1
+    while side * side < n:
+        side *= 2
+    return side
+
+
+def gl_version(window) -> tuple[int, int]:
+    """(major, minor) OpenGL version of an initialised ``vtkOpenGLRenderWindow``; (0, 0) if none."""
+    major, minor = vtk.reference(0), vtk.reference(0)
+    window.GetOpenGLVersion(major, minor)
+    return int(major), int(minor)
+
+
+def _require_context(window) -> None:
+    """Raise :class:`BackendUnavailableError` unless ``window`` holds a usable GL context."""
+    if not window.IsA("vtkOpenGLRenderWindow"):
+        raise BackendUnavailableError(f"{window.GetClassName()} is not an OpenGL render window")
+    if not window.GetInitialized():
+        window.Initialize()
+    version = gl_version(window)
+    if not window.GetInitialized() or version == (0, 0):
+        raise BackendUnavailableError(f"no OpenGL context could be created ({window.GetClassName()})")
+    if version < MIN_GL_VERSION:
+        need = "%d.%d" % MIN_GL_VERSION
+        raise BackendUnavailableError(
+            f"OpenGL {version[0]}.{version[1]} context ({window.GetClassName()}); the GPU backend needs >= {need}"
+        )
+
+
+def _offscreen_window():
+    window = vtk.vtkRenderWindow()  # the factory picks EGL, else OSMesa, else X
+    window.SetOffScreenRendering(1)
+    window.SetSize(1, 1)  # the passes draw into their own framebuffers
+    return window
+
+
+def _float_texture(window, side: int, comps: int, data: np.ndarray | None = None):
+    """A ``side`` x ``side`` float texture with nearest filtering (texels are read exactly)."""
+    tex = vtk.vtkTextureObject()
+    tex.SetContext(window)
+    _fill_texture(tex, side, comps, data)
+    return tex
+
+
+def _fill_texture(tex, side: int, comps: int, data: np.ndarray | None) -> None:
+    tex.SetMinificationFilter(vtk.vtkTextureObject.Nearest)
+    tex.SetMagnificationFilter(vtk.vtkTextureObject.Nearest)
+    tex.SetWrapS(vtk.vtkTextureObject.ClampToEdge)
+    tex.SetWrapT(vtk.vtkTextureObject.ClampToEdge)
+    ok = tex.Allocate2D(side, side, comps, _FLOAT) if data is None else tex.Create2DFromRaw(side, side, comps, _FLOAT, data)
+    if not ok:
+        raise BackendUnavailableError(f"could not allocate a {side}x{side}x{comps} float texture")
+
+
+@dataclass
+class _Target:
+    """A float texture with the framebuffer that renders into it."""
+
+    texture: object
+    fbo: object
+    side: int
+
+    @classmethod
+    def create(cls, window, side: int, comps: int) -> "_Target":
+        tex = _float_texture(window, side, comps)
+        fbo = vtk.vtkOpenGLFramebufferObject()
+        fbo.SetContext(window)
+        fbo.SaveCurrentBindingsAndBuffers()
+        try:
+            fbo.Bind()
+            fbo.AddColorAttachment(0, tex)
+            fbo.ActivateDrawBuffer(0)
+            fbo.ActivateReadBuffer(0)
+            complete = fbo.CheckFrameBufferStatus(vtk.vtkOpenGLFramebufferObject.GetBothMode())
+        finally:
+            fbo.RestorePreviousBindingsAndBuffers()
+        if not complete:
+            raise BackendUnavailableError(f"a {side}x{side} float framebuffer is not renderable here")
+        return cls(tex, fbo, side)
+
+    def release(self, window) -> None:
+        self.fbo.ReleaseGraphicsResources(window)
+        self.texture.ReleaseGraphicsResources(window)
+
+
+@dataclass
+class _Buffers:
+    """GL objects of one problem size: vertex data textures and the reduction pyramid."""
+
+    side: int
+    data: list  # points+target, normals+weight, reflect(V, N)+group: RGBA32F each
+    levels: list  # _Target of sides side, side/2, ..., 1 (RG32F)
+    accum: list = field(default_factory=list)  # two R32F _Targets, only for > MAX_LIGHTS lights
+
+    def all_textures(self) -> list:
+        return self.data + [t.texture for t in self.levels + self.accum]
+
+    def release(self, window) -> None:
+        for tex in self.data:
+            tex.ReleaseGraphicsResources(window)
+        for target in self.levels + self.accum:
+            target.release(window)
+
+
+def _vertex_data(problem: Problem, side: int) -> list[np.ndarray]:
+    """The three (side*side, 4) float32 arrays uploaded per problem, zero-padded."""
+    n = problem.n
+    X = np.asarray(problem.points, dtype=float)
+    N = np.asarray(problem.normals, dtype=float)
+    vr = np.zeros((n, 3))
+    if problem.effects.specular:
+        # shade(): rv = reflect(L, N) . V = L . reflect(V, N); V depends on the vertex only.
+        V = np.asarray(problem.eye, dtype=float)[None, :] - X
+        V /= np.maximum(np.linalg.norm(V, axis=1, keepdims=True), 1e-300)
+        vr = V - 2.0 * np.einsum("nk,nk->n", N, V)[:, None] * N
+    columns = [
+        np.c_[X, problem.targets],
+        np.c_[N, problem.weights],
+        np.c_[vr, (np.asarray(problem.groups) != 0).astype(float)],
+    ]
+    out = []
+    for col in columns:
+        padded = np.zeros((side * side, 4), dtype=np.float32)
+        padded[:n] = col
+        out.append(padded)
+    return out
+
+
+def _light_uniforms(lights: LightArrays, start: int, stop: int) -> dict:
+    """Flat float32 uniform arrays for lights ``start:stop``."""
+    sl = slice(start, stop)
+
+    def flat(a):
+        return [float(v) for v in np.asarray(a[sl], dtype=np.float32).reshape(-1)]
+
+    return {
+        "u_pos": (3, flat(lights.position)),
+        "u_dir": (3, flat(lights.direction)),
+        "u_att": (3, flat(lights.attenuation)),
+        "u_int": (1, flat(lights.intensity)),
+        "u_cos": (1, flat(np.cos(lights.cone))),
+        "u_exp": (1, flat(lights.exponent)),
+        "u_spot": (1, flat(lights.is_spot.astype(float))),
+    }
+
+
+class _Pass:
+    """A full-screen fragment program from the window's shader cache, with its VAO."""
+
+    def __init__(self, window, fragment: str):
+        self.window = window
+        self.vertex = vtk.vtkOpenGLRenderUtilities.GetFullScreenQuadVertexShader()
+        self.fragment = fragment
+        self.program = None
+        self.vao = vtk.vtkOpenGLVertexArrayObject()
+        self._vao_ready = False
+
+    def bind(self):
+        """Compile (first time) and bind the program; returns the ``vtkShaderProgram``."""
+        cache = self.window.GetShaderCache()
+        if self.program is None or not self.program.GetCompiled():
+            self.program = cache.ReadyShaderProgram(self.vertex, self.fragment, "")
+            if self.program is None or not self.program.GetCompiled():
+                raise BackendUnavailableError(f"GPU objective shader failed to compile: {self._error()}")
+        else:
+            cache.ReadyShaderProgram(self.program)
+        if not self._vao_ready:
+            vtk.vtkOpenGLRenderUtilities.PrepFullScreenVAO(self.window, self.vao, self.program)
+            self._vao_ready = True
+        return self.program
+
+    def _error(self) -> str:
+        return "" if self.program is None else str(self.program.GetError())
+
+    def draw(self) -> None:
+        self.vao.Bind()
+        vtk.vtkOpenGLRenderUtilities.DrawFullScreenQuad()
+        self.vao.Release()
+
+    def release_vao(self) -> None:
+        # VTK's VAO deletes its GL name in its destructor whatever context is current then;
+        # dropping it while ours is current, after every evaluation, keeps that safe.
+        self.vao.ReleaseGraphicsResources()
+        self._vao_ready = False
+
+
+def _defines(effects: Effects, intensity: bool, has_base: bool) -> str:
+    names = [n for n, on in (("SPECULAR", effects.specular), ("CONE", effects.cone),
+                             ("ATTENUATION", effects.attenuation), ("OUTPUT_INTENSITY", intensity),
+                             ("HAS_BASE", has_base)) if on]
+    return "\n".join([f"#define MAX_LIGHTS {MAX_LIGHTS}"] + [f"#define {n}" for n in names])
+
+
+class GpuBackend(ObjectiveBackend):
+    """Data terms on the GPU through VTK's OpenGL layer (paper section 5.1).
+
+    Parameters
+    ----------
+    render_window : vtkOpenGLRenderWindow or pyvista.Plotter, optional
+        Evaluate inside this window's GL context (e.g. ``plotter.ren_win``) without changing
+        what it shows. Given a plotter, the backend is also closed when the plotter closes.
+        Default: an own 1x1 offscreen window.
+
+    Raises
+    ------
+    BackendUnavailableError
+        No OpenGL >= 3.2 context can be created, or float framebuffers do not work.
+
+    Notes
+    -----
+    Float32 throughout: intensities agree with :class:`NumpyBackend` to about 1e-6, except at
+    vertices whose cone test (``softness = 0``) or lit/unlit test with specular lies within
+    float32 rounding of the cut, where either side may be taken. Rigs of more than
+    :data:`MAX_LIGHTS` lights take several passes.
+
+    Examples
+    --------
+    >>> from crayon_vtk.backends.gpu import GpuBackend
+    >>> GpuBackend.name, GpuBackend.has_gradient
+    ('gpu', False)
+    """
+
+    name = "gpu"
+    has_gradient = False
+
+    def __init__(self, render_window=None):
+        super().__init__()
+        plotter = render_window if hasattr(render_window, "ren_win") else None
+        if plotter is not None:
+            render_window = plotter.ren_win
+            if render_window is None:
+                raise BackendUnavailableError("the plotter is closed")
+        self.owns_window = render_window is None
+        self.window = _offscreen_window() if self.owns_window else render_window
+        self.thread = threading.get_ident()
+        self._buffers: _Buffers | None = None
+        self._passes: dict = {}
+        self._closed = False
+        try:
+            _require_context(self.window)
+        except BackendUnavailableError:
+            self._drop_window()
+            raise
+        self.window.PushContext()
+        try:
+            self.max_side = int(vtk.vtkTextureObject.GetMaximumTextureSize(self.window))
+        finally:
+            self.window.PopContext()
+        if plotter is not None:
+            _close_with(plotter, self)
+
+    # -- problem -------------------------------------------------------------------------
+    def set_problem(self, problem: Problem) -> None:
+        """Upload the problem's vertex data; GL objects are re-created only if its size changes.
+
+        Raises
+        ------
+        ValueError
+            The problem needs a texture larger than the driver's maximum.
+        """
+        if problem.effects.specular and problem.eye is None:
+            raise ValueError("the specular term needs an eye position")
+        side = texture_side(problem.n)
+        if side > self.max_side:
+            raise ValueError(
+                f"{problem.n} vertices need a {side}x{side} texture; this GL allows {self.max_side}x{self.max_side}"
+            )
+        with self._context():
+            if self._buffers is None or self._buffers.side != side:
+                self._release_buffers()
+                self._buffers = self._create_buffers(side)
+            for tex, arr in zip(self._buffers.data, _vertex_data(problem, side)):
+                _fill_texture(tex, side, 4, arr)
+        super().set_problem(problem)
+
+    def _create_buffers(self, side: int) -> _Buffers:
+        data = [_float_texture(self.window, side, 4) for _ in range(3)]
+        levels = []
+        s = side
+        while s >= 1:
+            levels.append(_Target.create(self.window, s, 2))
+            s //= 2
+        return _Buffers(side, data, levels)
+
+    # -- evaluation ------------------------------------------------------------------------
+    def data_terms(self, lights: LightArrays, softness: float = 0.0) -> np.ndarray:
+        """(2,) float: ``sum w |min(c, 1) - t|`` over group 0 (hit) and group 1 (other)."""
+        self.evaluations += 1
+        if self._require_problem().n == 0:
+            return np.zeros(2)
+        with self._context():
+            self._shade(lights, softness, intensity=False)
+            self._reduce()
+            out = self._download(self._buffers.levels[-1].texture, 1, 2)
+        return out.astype(float)
+
+    def intensities(self, lights: LightArrays, softness: float = 0.0) -> np.ndarray:
+        """(n,) float unclamped intensities of the problem's vertices (float32 precision)."""
+        n = self._require_problem().n
+        if n == 0:
+            return np.zeros(0)
+        with self._context():
+            self._shade(lights, softness, intensity=True)
+            side = self._buffers.side
+            out = self._download(self._buffers.levels[0].texture, side * side, 2)
+        return out.reshape(-1, 2)[:n, 0].astype(float)
+
+    def _require_problem(self) -> Problem:
+        if self._closed:
+            raise BackendUnavailableError("the GPU backend is closed")
+        if self.problem is None:
+            raise ValueError("set_problem() must be called before evaluating")
+        return self.problem
+
+    def _shade(self, lights: LightArrays, softness: float, intensity: bool) -> None:
+        """Render the shading pass(es) into level 0: one pass per MAX_LIGHTS lights."""
+        buffers = self._buffers
+        starts = list(range(0, max(lights.m, 1), MAX_LIGHTS))
+        if len(starts) > 1 and not buffers.accum:
+            buffers.accum = [_Target.create(self.window, buffers.side, 1) for _ in range(2)]
+        base = None
+        for k, start in enumerate(starts):
+            last = k == len(starts) - 1
+            target = buffers.levels[0] if last else buffers.accum[k % 2]
+            stop = min(start + MAX_LIGHTS, lights.m)
+            self._shade_pass(lights, start, stop, softness, intensity or not last, base, target)
+            base = target
+
+    def _shade_pass(self, lights, start, stop, softness, intensity, base, target) -> None:
+        p = self.problem
+        key = ("shade", p.effects.specular, p.effects.cone, p.effects.attenuation, intensity, base is not None)
+        program = self._pass(key).bind()
+        m = p.material
+        program.SetUniformi("u_n", p.n)
+        program.SetUniformi("u_side", target.side)
+        program.SetUniformi("u_m", stop - start)
+        for name, value in (("u_ambient", m.ambient), ("u_diffuse", m.diffuse), ("u_specular", m.specular),
+                            ("u_power", m.specular_power), ("u_softness", softness)):
+            program.SetUniformf(name, float(value))
+        if stop > start:
+            for name, (comps, values) in _light_uniforms(lights, start, stop).items():
+                setter = program.SetUniform3fv if comps == 3 else program.SetUniform1fv
+                setter(name, stop - start, values)
+        inputs = dict(zip(("u_points", "u_normals", "u_extra"), self._buffers.data))
+        if base is not None:
+            inputs["u_base"] = base.texture
+        self._draw(key, program, inputs, target)
+
+    def _reduce(self) -> None:
+        """Sum 2x2 blocks level by level down to the 1x1 texel."""
+        levels = self._buffers.levels
+        for src, dst in zip(levels[:-1], levels[1:]):
+            program = self._pass(("reduce",)).bind()
+            self._draw(("reduce",), program, {"u_source": src.texture}, dst)
+
+    def _draw(self, key, program, inputs: dict, target: _Target) -> None:
+        for name, tex in inputs.items():
+            tex.Activate()
+            program.SetUniformi(name, tex.GetTextureUnit())
+        target.fbo.Bind()
+        target.fbo.ActivateDrawBuffer(0)
+        target.fbo.Start(target.side, target.side)
+        self._passes[key].draw()
+        for tex in inputs.values():
+            tex.Deactivate()
+
+    def _pass(self, key) -> _Pass:
+        if key not in self._passes:
+            if key[0] == "reduce":
+                source = _shader_source("reduce_fs.glsl")
+            else:
+                _, spec, cone, att, intensity, has_base = key
+                defines = _defines(Effects(spec, cone, att), intensity, has_base)
+                source = _shader_source("shade_fs.glsl").replace("//CRAYON::Defines", defines)
+            self._passes[key] = _Pass(self.window, source)
+        return self._passes[key]
+
+    @staticmethod
+    def _download(texture, tuples: int, comps: int) -> np.ndarray:
+        pbo = texture.Download()
+        out = np.empty(tuples * comps, dtype=np.float32)
+        if pbo is None or not pbo.Download1D(_FLOAT, out, tuples, comps, 0):
+            raise BackendUnavailableError("reading the GPU result back failed")
+        return out
+
+    # -- GL context handling -----------------------------------------------------------------
+    def _context(self):
+        return _BoundContext(self)
+
+    @property
+    def textures(self) -> list:
+        """The ``vtkTextureObject`` s of the current problem size (for reuse checks)."""
+        return [] if self._buffers is None else self._buffers.all_textures()
+
+    def _release_buffers(self) -> None:
+        if self._buffers is not None:
+            self._buffers.release(self.window)
+            self._buffers = None
+
+    def close(self) -> None:
+        """Release every GL object (and the own window); the backend is unusable afterwards."""
+        if self._closed:
+            return
+        self._closed = True
+        if self.window is not None and self.window.GetInitialized():
+            self.window.PushContext()
+            try:
+                self._release_buffers()
+                for p in self._passes.values():
+                    p.release_vao()
+            finally:
+                self.window.PopContext()
+        # A finalised window has already freed the textures and framebuffers with its context.
+        self._buffers = None
+        self._passes.clear()
+        self._drop_window()
+        super().close()
+
+    def _drop_window(self) -> None:
+        if self.owns_window and self.window is not None:
+            self.window.Finalize()
+        self.window = None
+
+    # pyvista calls this on plotter.close() for objects in plotter._components.
+    __plotter_close__ = close
+
+    def __del__(self):
+        try:
+            self.close()
+        except Exception:  # interpreter shutdown: VTK may already be gone
+            pass
+
+
+class _BoundContext:
+    """Make the backend's context current and push/pop VTK's GL state around a block."""
+
+    def __init__(self, backend: GpuBackend):
+        self.backend = backend
+
+    def __enter__(self):
+        b = self.backend
+        if b._closed or b.window is None:
+            raise BackendUnavailableError("the GPU backend is closed")
+        if not b.window.GetInitialized():
+            raise BackendUnavailableError("the render window was finalised (plotter closed?)")
+        if threading.get_ident() != b.thread:
+            raise BackendUnavailableError("the GPU backend's GL context belongs to the thread that created it")
+        b.window.PushContext()
+        self.state = b.window.GetState()
+        self.state.Push()
+        return self
+
+    def __exit__(self, *exc):
+        b = self.backend
+        for p in b._passes.values():
+            p.release_vao()
+        self.state.Pop()
+        b.window.PopContext()
+        return False
+
+
+def _close_with(plotter, backend: GpuBackend) -> None:
+    """Have ``plotter.close()`` close ``backend`` (before the window loses its context)."""
+    components = getattr(plotter, "_components", None)
+    if isinstance(components, list):
+        components.append(backend)

@@ -1,0 +1,385 @@
+"""The GPU objective pass (crayon_vtk.backends.gpu) agrees with the numpy reference.
+
+Agreement is checked on real meshes with random rigs, for every combination of the
+specular, cone and attenuation terms and for the hard (softness 0) and smoothed spot edge,
+on EGL in this process and on OSMesa in a child process (OSMesa has to be chosen before VTK
+creates its first window). Float32 cannot decide a hard cut-off within its rounding, so
+vertices within 1e-5 (in cosine) of a cone edge, or 1e-6 of the lit/unlit edge when the
+specular term jumps there, are given weight 0 and left out of the per-vertex comparison.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import json
+import logging
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from crayon_vtk import Material, PreparedMesh
+from crayon_vtk.backends import GPU_CROSSOVER_VERTICES, NumpyBackend, make_backend
+from crayon_vtk.backends.base import Problem
+from crayon_vtk.errors import BackendUnavailableError, InvalidArgumentError
+from crayon_vtk.shading import Effects, Frame, LightArrays
+
+REL_TERMS = 1e-5  # data terms, relative
+ABS_INTENSITY = 1e-5  # per-vertex intensities, absolute
+CONE_MARGIN = 1e-5  # |L.a - cos(cone)| below this: the hard cut is float32-undecidable
+LIT_MARGIN = 1e-6  # |att N.(-L)| below this with specular: sf jumps from 0 to att * pw
+MESHES = ["pelvis_left_vhf.ply", "stanford_bunny.ply"]
+_PREPARED: dict = {}
+
+
+# -- helpers (also used by the OSMesa child) ----------------------------------------------
+def local_geometry(mesh):
+    """Points (n, 3) and normals (n, 3) in the designer's normalised frame."""
+    pm = PreparedMesh(mesh)
+    frame = Frame(pm.center.copy(), pm.diagonal)
+    return frame.to_local(pm.points), pm.normals
+
+
+def random_rig(rng, m: int, cone: bool, attenuation: bool) -> LightArrays:
+    """``m`` lights on a unit-distance shell aimed near the centre (frame units)."""
+    pos = rng.normal(size=(m, 3))
+    pos /= np.linalg.norm(pos, axis=1, keepdims=True)
+    pos *= rng.uniform(0.8, 1.3, size=(m, 1))
+    aim = 0.15 * rng.normal(size=(m, 3)) - pos
+    aim /= np.linalg.norm(aim, axis=1, keepdims=True)
+    att = np.tile([1.0, 0.0, 0.0], (m, 1))
+    if attenuation:
+        att = np.c_[rng.uniform(0.5, 1.0, m), rng.uniform(0.0, 0.5, m), rng.uniform(0.0, 0.5, m)]
+    cone_deg = rng.uniform(12.0, 40.0, m) if cone else np.full(m, 180.0)
+    exponent = rng.uniform(0.0, 3.0, m)
+    exponent[0] = 0.0  # VTK's default and numpy's where(e == 0) branch
+    return LightArrays(pos, aim, rng.uniform(0.2, 0.7, m), np.radians(cone_deg), exponent, att, cone_deg <= 90.0)
+
+
+def make_problem(points, normals, rng, specular: bool, cone: bool, attenuation: bool) -> Problem:
+    n = len(points)
+    groups = (rng.uniform(size=n) < 0.2).astype(int) ^ 1  # ~20% hit vertices (group 0)
+    n_hit = max(int(np.sum(groups == 0)), 1)
+    weights = np.where(groups == 0, 0.7 / n_hit, 0.1 / max(n - n_hit, 1))
+    material = Material(ambient=0.1, diffuse=0.7, specular=0.3 if specular else 0.0, specular_power=15.0)
+    return Problem(points, normals, rng.uniform(0.0, 1.0, n), weights, groups, material,
+                   np.array([0.9, 0.8, 1.1]), Effects(specular=specular, cone=cone, attenuation=attenuation))
+
+
+def undecidable(problem: Problem, lights: LightArrays, softness: float) -> np.ndarray:
+    """(n,) bool: vertices at a float32-undecidable discontinuity of the model."""
+    D = problem.points[:, None, :] - lights.position[None, :, :]
+    L = D / np.linalg.norm(D, axis=2, keepdims=True)
+    near = np.zeros(problem.n, bool)
+    if problem.effects.cone and softness == 0.0:
+        cd = np.einsum("nmk,mk->nm", L, lights.direction)
+        near |= np.any((np.abs(cd - np.cos(lights.cone)) < CONE_MARGIN) & lights.is_spot, axis=1)
+    if problem.effects.specular:
+        near |= np.any(np.abs(np.einsum("nk,nmk->nm", problem.normals, L)) < LIT_MARGIN, axis=1)
+    return near
+
+
+def compare(gpu, points, normals, seed: int, specular: bool, cone: bool, attenuation: bool,
+            softness: float, m: int = 6) -> dict:
+    """Evaluate one random rig on both backends; return the worst errors (asserting here)."""
+    rng = np.random.default_rng(seed)
+    problem = make_problem(points, normals, rng, specular, cone, attenuation)
+    lights = random_rig(rng, m, cone, attenuation)
+    near = undecidable(problem, lights, softness)
+    problem.weights[near] = 0.0
+    assert near.mean() < 1e-3, "the rig sits on too many discontinuities to be a fair check"
+    ref = NumpyBackend()
+    ref.set_problem(problem)
+    gpu.set_problem(problem)
+    want, got = ref.data_terms(lights, softness), gpu.data_terms(lights, softness)
+    assert np.all(want > 0)
+    np.testing.assert_allclose(got, want, rtol=REL_TERMS, atol=0)
+    ci, cn = gpu.intensities(lights, softness), ref.intensities(lights, softness)
+    assert ci.shape == (problem.n,)
+    err = np.abs(ci - cn)[~near]
+    assert err.max() < ABS_INTENSITY, err.max()
+    assert 0.05 < np.mean(cn > problem.material.ambient + 1e-3), "the rig should light part of the mesh"
+    return {"terms_rel": float(np.max(np.abs(got / want - 1))), "intensity_abs": float(err.max()),
+            "excluded": int(near.sum())}
+
+
+def gl_error_probe(window):
+    """A function returning the pending GL errors of ``window``'s context (list of codes)."""
+    lib = "libOSMesa.so.8" if window.IsA("vtkOSOpenGLRenderWindow") else "libOpenGL.so.0"
+    get_error = ctypes.CDLL(lib).glGetError
+
+    def errors():
+        window.MakeCurrent()
+        out = []
+        while len(out) < 16 and (code := get_error()) != 0:
+            out.append(code)
+        return out
+
+    return errors
+
+
+def assert_probe_sees_errors(errors, window) -> None:
+    """The probe itself must be able to fail: provoke GL_INVALID_ENUM and expect it."""
+    errors()
+    window.GetState().vtkglEnable(0x1234)
+    assert errors() == [0x0500]
+
+
+COMBOS = [(s, c, a, soft) for s in (False, True) for c in (False, True) for a in (False, True)
+          for soft in ((0.0, 0.05) if c else (0.0,))]
+
+
+# -- fixtures ----------------------------------------------------------------------------
+@pytest.fixture(scope="module")
+def gpu():
+    from crayon_vtk.backends.gpu import GpuBackend
+
+    try:
+        backend = GpuBackend()
+    except BackendUnavailableError as exc:
+        pytest.skip(f"no GL context: {exc}")
+    yield backend
+    backend.close()
+
+
+@pytest.fixture
+def geometry(real_mesh):
+    def get(name):
+        if name not in _PREPARED:
+            _PREPARED[name] = local_geometry(real_mesh(name))
+        return _PREPARED[name]
+
+    return get
+
+
+# -- agreement ------------------------------------------------------------------------------
+@pytest.mark.gl
+@pytest.mark.parametrize("specular,cone,attenuation,softness", COMBOS)
+@pytest.mark.parametrize("name", MESHES)
+def test_agrees_with_numpy_on_real_meshes(gpu, geometry, name, specular, cone, attenuation, softness):
+    points, normals = geometry(name)
+    seed = 100 * MESHES.index(name) + COMBOS.index((specular, cone, attenuation, softness))
+    compare(gpu, points, normals, seed, specular, cone, attenuation, softness)
+
+
+@pytest.mark.gl
+def test_agrees_on_osmesa_in_a_child_process(real_mesh, tmp_path):
+    path = tmp_path / "pelvis.vtp"
+    real_mesh("pelvis_left_vhf.ply").save(path)
+    env = dict(os.environ, VTK_DEFAULT_OPENGL_WINDOW="vtkOSOpenGLRenderWindow")
+    proc = subprocess.run([sys.executable, __file__, "--child", str(path)], env=env,
+                          capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 0, proc.stdout[-2000:] + proc.stderr[-2000:]
+    report = json.loads(proc.stdout.strip().splitlines()[-1])
+    assert report["window"] == "vtkOSOpenGLRenderWindow"
+    assert report["gl_errors"] == []
+    assert len(report["cases"]) == len(COMBOS)
+    assert max(c["terms_rel"] for c in report["cases"]) < REL_TERMS
+
+
+def _child_main(mesh_file: str) -> None:
+    """OSMesa child: assert agreement for every combination, print a JSON report."""
+    import pyvista as pv
+
+    from crayon_vtk.backends.gpu import GpuBackend
+
+    points, normals = local_geometry(pv.read(mesh_file))
+    gpu = GpuBackend()
+    errors = gl_error_probe(gpu.window)
+    assert_probe_sees_errors(errors, gpu.window)
+    cases = [compare(gpu, points, normals, k, *combo) for k, combo in enumerate(COMBOS)]
+    report = {"window": gpu.window.GetClassName(), "gl_errors": errors(), "cases": cases}
+    gpu.close()
+    print(json.dumps(report))
+
+
+@pytest.mark.gl
+@pytest.mark.parametrize("m", [17, 33])
+def test_more_lights_than_one_pass_holds(gpu, geometry, m):
+    from crayon_vtk.backends.gpu import MAX_LIGHTS
+
+    assert m > MAX_LIGHTS  # 17: two passes, 33: three (ping-pong accumulation)
+    points, normals = geometry("pelvis_left_vhf.ply")
+    compare(gpu, points, normals, m, True, True, True, 0.05, m=m)
+
+
+@pytest.mark.gl
+@pytest.mark.parametrize("n", [1, 2, 16, 17, 1024, 1025, 1000, 4096 + 5])
+def test_sizes_and_padding_sum_exactly(gpu, n):
+    """No lights: c = ambient. With ambient 0.25, weights 1 and targets 0 every texel adds
+    exactly 0.25, so float32 sums are exact: each vertex counted once, padding adds 0."""
+    rng = np.random.default_rng(n)
+    groups = (np.arange(n) % 3 == 0).astype(int)
+    pts = rng.normal(size=(n, 3))
+    problem = Problem(pts, pts / np.linalg.norm(pts, axis=1, keepdims=True), np.zeros(n), np.ones(n), groups,
+                      Material(ambient=0.25, diffuse=0.5), None, Effects(False, False, False))
+    gpu.set_problem(problem)
+    none = LightArrays.from_spotlights([], Frame(np.zeros(3), 1.0))
+    assert gpu.data_terms(none).tolist() == [0.25 * np.sum(groups == 0), 0.25 * np.sum(groups == 1)]
+    np.testing.assert_array_equal(gpu.intensities(none), np.full(n, 0.25))
+    # and with lights, against numpy
+    problem.targets[:] = rng.uniform(size=n)
+    problem.weights[:] = rng.uniform(size=n)
+    gpu.set_problem(problem)
+    ref = NumpyBackend()
+    ref.set_problem(problem)
+    lights = random_rig(rng, 3, cone=False, attenuation=False)
+    np.testing.assert_allclose(gpu.data_terms(lights), ref.data_terms(lights), rtol=REL_TERMS, atol=1e-12)
+
+
+# -- resources, window sharing ----------------------------------------------------------------
+def _handles(backend):
+    return [t.GetHandle() for t in backend.textures]
+
+
+@pytest.mark.gl
+def test_textures_are_reused_and_released(geometry):
+    from crayon_vtk.backends.gpu import GpuBackend
+
+    points, normals = geometry("pelvis_left_vhf.ply")
+    rng = np.random.default_rng(3)
+    backend = GpuBackend()
+    errors = gl_error_probe(backend.window)
+    assert_probe_sees_errors(errors, backend.window)
+    problem = make_problem(points, normals, rng, True, True, False)
+    lights = random_rig(rng, 4, True, False)
+    backend.set_problem(problem)
+    first = _handles(backend)
+    assert len(first) == 3 + 8 and all(first)  # 3 data textures, levels 128 .. 1 for 14896 vertices
+    values = [backend.data_terms(lights).tolist() for _ in range(3)]
+    assert values[0] == values[1] == values[2] and backend.evaluations == 3
+    backend.intensities(lights)
+    assert _handles(backend) == first
+    backend.set_problem(make_problem(points[::-1].copy(), normals[::-1].copy(), rng, True, True, False))
+    assert _handles(backend) == first  # same size: uploaded into the same textures
+    backend.set_problem(make_problem(points[:4000], normals[:4000], rng, True, True, False))
+    assert len(backend.textures) == 3 + 8 - 1  # 128 -> 64 texels a side: new, smaller pyramid
+    assert errors() == []
+    old = backend.textures
+    backend.close()
+    assert all(t.GetHandle() == 0 for t in old) and backend.textures == []
+    with pytest.raises(BackendUnavailableError):
+        backend.data_terms(lights)
+
+
+def _lit_plotter(plotter, points_mesh):
+    import crayon_vtk as cv
+
+    d = cv.LightDesigner(points_mesh, material=cv.Material(specular=0.3))
+    d.add_to(plotter)
+    plotter.render()
+    return d
+
+
+@pytest.mark.gl
+def test_in_plotter_window_leaves_the_picture_unchanged(plotter, real_mesh, geometry, gpu):
+    from crayon_vtk.backends.gpu import GpuBackend
+
+    _lit_plotter(plotter, real_mesh("pelvis_left_vhf.ply"))
+    before = plotter.screenshot(return_img=True)
+    backend = GpuBackend(render_window=plotter.ren_win)
+    assert backend.window is plotter.ren_win and not backend.owns_window
+    errors = gl_error_probe(plotter.ren_win)
+    points, normals = geometry("pelvis_left_vhf.ply")
+    rng = np.random.default_rng(11)
+    problem = make_problem(points, normals, rng, True, True, True)
+    lights = random_rig(rng, 6, True, True)
+    backend.set_problem(problem)
+    gpu.set_problem(problem)
+    for _ in range(3):
+        in_plotter = backend.data_terms(lights, 0.05)
+        c = backend.intensities(lights)
+    np.testing.assert_array_equal(in_plotter, gpu.data_terms(lights, 0.05))  # same GL, same numbers
+    np.testing.assert_array_equal(c, gpu.intensities(lights))
+    assert errors() == []
+    after = plotter.screenshot(return_img=True)
+    assert before.shape == after.shape and np.array_equal(before, after)
+    backend.close()
+    assert plotter.ren_win.GetInitialized()  # closing the backend leaves the plotter's window alone
+    assert np.array_equal(plotter.screenshot(return_img=True), before)
+
+
+@pytest.mark.gl
+def test_plotter_close_releases_the_backend(real_mesh, geometry):
+    import pyvista as pv
+
+    from crayon_vtk.backends.gpu import GpuBackend
+
+    points, normals = geometry("pelvis_left_vhf.ply")
+    rng = np.random.default_rng(5)
+    lights = random_rig(rng, 2, True, False)
+    plotters = [pv.Plotter(off_screen=True, window_size=(64, 64)) for _ in range(2)]
+    with_hook = GpuBackend(render_window=plotters[0])  # a plotter: closed along with it
+    bare = GpuBackend(render_window=plotters[1].ren_win)  # a window: VTK frees its GL objects
+    for b in (with_hook, bare):
+        b.set_problem(make_problem(points, normals, rng, False, True, False))
+        assert b.data_terms(lights)[0] > 0
+    textures = with_hook.textures + bare.textures
+    for p in plotters:
+        p.close()
+    assert all(t.GetHandle() == 0 for t in textures)
+    for b in (with_hook, bare):
+        with pytest.raises(BackendUnavailableError):
+            b.data_terms(lights)
+    bare.close()
+
+
+# -- choice of backend -------------------------------------------------------------------------
+def test_make_backend_by_name(caplog):
+    assert make_backend("numpy", 10**6).name == "numpy"
+    with caplog.at_level(logging.INFO, logger="crayon_vtk"):
+        small = make_backend("auto", GPU_CROSSOVER_VERTICES - 1)
+    assert small.name == "numpy"
+    assert "crossover" in caplog.text
+    with pytest.raises(InvalidArgumentError):
+        make_backend("cuda", 10)
+
+
+@pytest.mark.gl
+def test_make_backend_gpu_when_large(gpu, caplog):
+    with caplog.at_level(logging.INFO, logger="crayon_vtk"):
+        backend = make_backend("auto", GPU_CROSSOVER_VERTICES)
+    assert backend.name == "gpu" and "auto -> gpu" in caplog.text
+    backend.close()
+    backend = make_backend("gpu", 10)
+    assert backend.name == "gpu" and not backend.has_gradient
+    backend.close()
+
+
+@pytest.mark.gl
+def test_old_gl_context_is_refused_with_the_reason():
+    """Mesa reporting OpenGL 3.1: "gpu" raises naming the version, "auto" falls back."""
+    code = (
+        "import logging, sys\n"
+        "logging.basicConfig(level=logging.INFO, stream=sys.stdout)\n"
+        "from crayon_vtk.backends import make_backend\n"
+        "from crayon_vtk.errors import BackendUnavailableError\n"
+        "try:\n"
+        "    make_backend('gpu', 10**6)\n"
+        "except BackendUnavailableError as exc:\n"
+        "    print('REFUSED', exc)\n"
+        "print('AUTO', make_backend('auto', 10**6).name)\n"
+    )
+    env = dict(os.environ, MESA_GL_VERSION_OVERRIDE="3.1")
+    proc = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=60)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    refused = [line for line in proc.stdout.splitlines() if line.startswith("REFUSED")]
+    assert refused and "OpenGL 3.1" in refused[0] and ">= 3.2" in refused[0]
+    assert "AUTO numpy" in proc.stdout and "GPU backend unavailable" in proc.stdout
+
+
+@pytest.mark.gl
+def test_set_problem_needs_an_eye_for_specular(gpu):
+    pts = np.eye(3)
+    problem = Problem(pts, pts, np.zeros(3), np.ones(3), np.zeros(3, int), Material(specular=0.5), None,
+                      Effects(True, False, False))
+    with pytest.raises(ValueError, match="eye"):
+        gpu.set_problem(problem)
+
+
+if __name__ == "__main__" and sys.argv[1:2] == ["--child"]:
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+    _child_main(sys.argv[2])
