@@ -1,0 +1,841 @@
+"""``plotter.crayon``: paint strokes on a pyvista plotter and solve for its lights.
+
+A thin interaction layer over :class:`~crayon_vtk.LightDesigner`. Importing this module
+registers the component on every pyvista plotter (``pyvista.Plotter``,
+``pyvistaqt.QtInteractor``, ``BackgroundPlotter``); the ``pyvista.plotter_components`` entry
+point makes pyvista import it on the first access of ``plotter.crayon``, so scripts need no
+explicit import.
+
+While a pen is active a plain left-mouse drag is a stroke: it is drawn on the surface as it
+goes (orange for the bright pen, blue for the dark pen) and handed to
+:meth:`LightDesigner.stroke` on release. With no pen the mouse moves the camera as usual.
+
+Key bindings (chosen not to clash with pyvista's and VTK's own: ``r`` reset camera,
+``s``/``w`` surface/wireframe, ``b`` pick, ``+``/``-`` line width, ``q``/``e`` close,
+``v`` isometric view, ``f`` fly to, ``p`` pick, ``c``/``C`` picking):
+
+=========  ===========================================
+``l``      bright (orange) pen: lighten
+``d``      dark (blue) pen: darken
+``n``      no pen: the mouse rotates the camera
+``Return`` solve: derive lights from the pending strokes
+``u``      undo
+``y``      redo
+``a``      repeat the last input (again)
+``]``      larger brush
+``[``      smaller brush
+``h``      show / hide the help text
+=========  ===========================================
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+import pyvista as pv
+import vtk
+
+from .designer import LightDesigner
+from .errors import CrayonError, InvalidArgumentError
+from .render import display_to_rays, set_scene_lights
+
+PENS = ("bright", "dark")
+#: Colour of each pen's marks (the paper's orange and blue crayons).
+PEN_COLORS = {"bright": (1.0, 0.55, 0.0), "dark": (0.15, 0.4, 1.0)}
+#: Colour of the light glyphs, and of the highlighted one.
+GLYPH_COLOR = (1.0, 0.85, 0.25)
+HIGHLIGHT_COLOR = (1.0, 0.2, 0.2)
+#: Brush radius limits in pixels.
+MIN_RADIUS_PX, MAX_RADIUS_PX = 1.0, 200.0
+#: Marks float this fraction of the model's diagonal above the surface (no z-fighting).
+MARK_OFFSET = 0.002
+#: Arrow glyph length as a fraction of the model's diagonal.
+GLYPH_LENGTH = 0.15
+#: Observer priority: above the interactor style (0) and pyvista's own observers.
+PRIORITY = 10.0
+
+#: keysym -> (method name, description). Shown by :attr:`CrayonComponent.help_text`.
+KEYS = {
+    "l": ("_key_bright", "bright (orange) pen"),
+    "d": ("_key_dark", "dark (blue) pen"),
+    "n": ("_key_no_pen", "no pen: rotate"),
+    "Return": ("_key_solve", "solve"),
+    "u": ("_key_undo", "undo"),
+    "y": ("_key_redo", "redo"),
+    "a": ("_key_repeat", "repeat last input"),
+    "bracketright": ("_key_grow", "larger brush"),
+    "bracketleft": ("_key_shrink", "smaller brush"),
+    "h": ("_key_help", "toggle this help"),
+}
+_KEY_LABELS = {"Return": "Enter", "bracketright": "]", "bracketleft": "["}
+
+
+def _help_text() -> str:
+    lines = [f"[{_KEY_LABELS.get(k, k)}] {desc}" for k, (_, desc) in KEYS.items()]
+    return "\n".join(["crayon: drag with a pen to paint"] + lines)
+
+
+def _flat_actor(poly, color, *, points=False, line_width=3.0, point_size=5.0) -> pv.Actor:
+    """An unlit, bounds-neutral actor for overlays in the scene (marks, glyphs)."""
+    mapper = vtk.vtkPolyDataMapper()
+    mapper.SetInputData(poly)
+    mapper.ScalarVisibilityOff()
+    actor = pv.Actor(mapper=mapper)
+    prop = actor.GetProperty()
+    prop.SetColor(*color)
+    prop.LightingOff()
+    prop.SetLineWidth(line_width)
+    prop.SetPointSize(point_size)
+    if points:
+        prop.SetRepresentationToPoints()
+    actor.PickableOff()
+    actor.UseBoundsOff()  # reset_camera keeps framing the model only
+    return actor
+
+
+class LightGlyphs:
+    """One arrow per light: its base at the position, pointing along the direction.
+
+    Parameters
+    ----------
+    plotter : pyvista.BasePlotter
+    """
+
+    def __init__(self, plotter):
+        self._plotter = plotter
+        self.actors: list[pv.Actor] = []
+        self.visible = True
+        self.highlighted: int | None = None
+
+    def update(self, lights, diagonal: float) -> None:
+        """Replace the glyphs by one per light in ``lights``."""
+        self.clear()
+        length = GLYPH_LENGTH * diagonal
+        for i, light in enumerate(lights):
+            arrow = pv.Arrow(
+                start=light.position, direction=light.direction, scale=length,
+                tip_length=0.35, tip_radius=0.12, shaft_radius=0.045,
+            )
+            color = HIGHLIGHT_COLOR if i == self.highlighted else GLYPH_COLOR
+            actor = _flat_actor(arrow, color)
+            actor.SetVisibility(self.visible)
+            self._plotter.add_actor(actor, reset_camera=False, name=f"crayon-light-{i}", render=False)
+            self.actors.append(actor)
+
+    def highlight(self, index: int | None) -> None:
+        """Colour light ``index``'s glyph red (``None``: none)."""
+        self.highlighted = index
+        for i, actor in enumerate(self.actors):
+            actor.GetProperty().SetColor(*(HIGHLIGHT_COLOR if i == index else GLYPH_COLOR))
+
+    def set_visible(self, visible: bool) -> None:
+        self.visible = bool(visible)
+        for actor in self.actors:
+            actor.SetVisibility(self.visible)
+
+    def clear(self) -> None:
+        for actor in self.actors:
+            self._plotter.remove_actor(actor, render=False)
+        self.actors = []
+
+
+class StrokeMarks:
+    """Orange / blue marks on the surface: the stroke being drawn and the pending strokes.
+
+    The stroke being drawn is a polyline through the surface points under the mouse; the
+    pending strokes (:attr:`LightDesigner.pending_strokes`) show as the vertices they hit.
+    Both float slightly above the surface along its normals.
+    """
+
+    def __init__(self, plotter):
+        self._plotter = plotter
+        self._trail_points: list[np.ndarray] = []
+        self._trail_breaks: list[int] = []
+        self._trail_actor = None
+        self.pending_actors: dict[str, pv.Actor] = {}
+
+    # -- live trail ------------------------------------------------------------------
+    def start_trail(self, pen: str) -> None:
+        self.clear_trail()
+        poly = pv.PolyData()
+        self._trail_actor = _flat_actor(poly, PEN_COLORS[pen], line_width=4.0, point_size=6.0)
+        self._plotter.add_actor(self._trail_actor, reset_camera=False, name="crayon-trail", render=False)
+
+    def extend_trail(self, point) -> None:
+        """Add a surface point (3,) to the trail, or ``None`` where the mouse left the model."""
+        if point is None:
+            self._trail_breaks.append(len(self._trail_points))
+            return
+        self._trail_points.append(np.asarray(point, dtype=float))
+        if self._trail_actor is None:
+            return
+        pts = np.asarray(self._trail_points)
+        cuts = sorted(set(b for b in self._trail_breaks if 0 < b < len(pts)))
+        runs = np.split(np.arange(len(pts)), cuts)
+        lines = []
+        for run in runs:
+            if len(run) >= 2:
+                lines += [len(run), *run.tolist()]
+        poly = pv.PolyData(pts)
+        poly.verts = np.c_[np.ones(len(pts), int), np.arange(len(pts))].ravel()
+        if lines:
+            poly.lines = np.asarray(lines)
+        self._trail_actor.mapper.SetInputData(poly)
+
+    @property
+    def trail_length(self) -> int:
+        """Number of surface points in the trail being drawn."""
+        return len(self._trail_points)
+
+    def clear_trail(self) -> None:
+        if self._trail_actor is not None:
+            self._plotter.remove_actor(self._trail_actor, render=False)
+        self._trail_actor = None
+        self._trail_points = []
+        self._trail_breaks = []
+
+    # -- pending strokes -------------------------------------------------------------
+    def show_pending(self, strokes, points: np.ndarray, normals: np.ndarray, offset: float) -> None:
+        """Show the hit vertices of ``strokes`` (objects with ``.pen`` and ``.ids``)."""
+        self.clear_pending()
+        for pen in PENS:
+            ids = [np.asarray(s.ids, dtype=np.int64) for s in strokes if s.pen == pen]
+            if not ids:
+                continue
+            ids = np.unique(np.concatenate(ids))
+            cloud = pv.PolyData(points[ids] + offset * normals[ids])
+            actor = _flat_actor(cloud, PEN_COLORS[pen], points=True, point_size=4.0)
+            self._plotter.add_actor(actor, reset_camera=False, name=f"crayon-marks-{pen}", render=False)
+            self.pending_actors[pen] = actor
+
+    def clear_pending(self) -> None:
+        for actor in self.pending_actors.values():
+            self._plotter.remove_actor(actor, render=False)
+        self.pending_actors = {}
+
+    def clear(self) -> None:
+        self.clear_trail()
+        self.clear_pending()
+
+
+class BrushCursor:
+    """A screen-space circle of the brush radius that follows the mouse while a pen is active."""
+
+    def __init__(self, plotter):
+        self._plotter = plotter
+        self._source = vtk.vtkRegularPolygonSource()
+        self._source.SetNumberOfSides(40)
+        self._source.GeneratePolygonOff()
+        mapper = vtk.vtkPolyDataMapper2D()
+        mapper.SetInputConnection(self._source.GetOutputPort())
+        self.actor = vtk.vtkActor2D()
+        self.actor.SetMapper(mapper)
+        self.actor.GetProperty().SetLineWidth(1.5)
+        self.actor.VisibilityOff()
+        self.actor.PickableOff()
+        plotter.add_actor(self.actor, reset_camera=False, name="crayon-brush", pickable=False, render=False)
+
+    def show(self, xy, radius_px: float, pen: str) -> None:
+        self._source.SetCenter(float(xy[0]), float(xy[1]), 0.0)
+        self._source.SetRadius(float(radius_px))
+        self.actor.GetProperty().SetColor(*PEN_COLORS[pen])
+        self.actor.VisibilityOn()
+
+    def hide(self) -> None:
+        self.actor.VisibilityOff()
+
+    def remove(self) -> None:
+        self._plotter.remove_actor(self.actor, render=False)
+
+
+class MouseStrokes:
+    """VTK interactor observers that turn plain left drags into strokes while a pen is active.
+
+    The observers run before the interactor style (priority :data:`PRIORITY`) and abort the
+    event in paint mode, so the trackball never sees the drag. Shift/Ctrl drags and drags with
+    no pen reach the style untouched (pan / spin / rotate). Every handler calls the same
+    component methods that :meth:`CrayonComponent.replay_stroke` calls.
+    """
+
+    EVENTS = ("LeftButtonPressEvent", "MouseMoveEvent", "LeftButtonReleaseEvent", "KeyPressEvent")
+
+    def __init__(self, component, interactor):
+        self._component = component
+        self._iren = interactor
+        self._tags: dict[str, int] = {}
+        handlers = (self._on_press, self._on_move, self._on_release, self._on_key)
+        for event, handler in zip(self.EVENTS, handlers):
+            self._tags[event] = interactor.AddObserver(event, handler, PRIORITY)
+
+    @staticmethod
+    def _position(obj) -> tuple[float, float]:
+        """The event's pixel centre in continuous display coordinates (pixel i spans [i, i+1))."""
+        x, y = obj.GetEventPosition()
+        return (x + 0.5, y + 0.5)
+
+    def _abort(self, obj, event) -> None:
+        command = obj.GetCommand(self._tags[event])
+        if command is not None:
+            command.SetAbortFlag(1)
+
+    def _on_press(self, obj, event):
+        c = self._component
+        if c.pen is None or c.designer is None or obj.GetShiftKey() or obj.GetControlKey():
+            return
+        self._abort(obj, event)
+        c.begin_stroke(self._position(obj))
+
+    def _on_move(self, obj, event):
+        c = self._component
+        if c.drawing:
+            self._abort(obj, event)
+            c.extend_stroke(self._position(obj))
+        elif c.pen is not None:
+            c.hover(self._position(obj))
+
+    def _on_release(self, obj, event):
+        c = self._component
+        if not c.drawing:
+            return
+        self._abort(obj, event)
+        c.extend_stroke(self._position(obj))
+        try:
+            c.finish_stroke()
+        except CrayonError as exc:  # a stroke that misses the model: say so, keep going
+            c.report(str(exc))
+
+    def _on_key(self, obj, event):
+        c = self._component
+        key = obj.GetKeySym()
+        if c.designer is None or key not in KEYS:
+            return
+        try:
+            c.key_action(key)()
+        except CrayonError as exc:
+            c.report(str(exc))
+
+    def remove(self) -> None:
+        for tag in self._tags.values():
+            self._iren.RemoveObserver(tag)
+        self._tags = {}
+
+
+@dataclass
+class _Drag:
+    pen: str
+    radius_px: float
+    xy: list = field(default_factory=list)
+
+
+@pv.register_plotter_component("crayon")
+class CrayonComponent:
+    """Crayon lighting on a pyvista plotter: ``plotter.crayon``.
+
+    Built by pyvista on the first access of ``plotter.crayon``; call :meth:`enable` to start a
+    session on a mesh.
+
+    Parameters
+    ----------
+    plotter : pyvista.BasePlotter
+        The plotter (``pv.Plotter``, ``pyvistaqt.QtInteractor``, ...).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> import pyvista as pv
+    >>> p = pv.Plotter(off_screen=True, window_size=(300, 300))
+    >>> d = p.crayon.enable(pv.Sphere(theta_resolution=40, phi_resolution=40))
+    >>> len(p.crayon.light_glyphs) == len(d.lights)
+    True
+    >>> p.crayon.set_pen("bright", radius_px=12)
+    >>> ids = p.crayon.replay_stroke([(130, 150), (170, 150)])
+    >>> len(ids) > 0, len(d.pending_strokes)
+    (True, 1)
+    >>> p.close()
+    """
+
+    def __init__(self, plotter):
+        self._plotter = plotter
+        self.designer: LightDesigner | None = None
+        self.actor = None
+        self.pen: str | None = None
+        self.radius_px: float = 10.0
+        self.help_visible = True
+        self.message = ""
+        self.solving = False
+        self._drag: _Drag | None = None
+        self._listeners: list = []
+        self._glyphs = LightGlyphs(plotter)
+        self._marks = StrokeMarks(plotter)
+        self._cursor = None
+        self._mouse = None
+        self._help_actor = None
+        self._status_actor = None
+        self._show_status = True
+        self._owns_designer = False
+        self._key_overrides: dict = {}
+
+    # -- session ---------------------------------------------------------------------
+    def enable(self, mesh, *, show_help: bool = True, show_status: bool = True, **designer_options) -> LightDesigner:
+        """Start a design session on ``mesh`` and show it in the plotter.
+
+        Parameters
+        ----------
+        mesh : pyvista.DataSet | str | pathlib.Path | LightDesigner
+            The model (or a ready designer, whose state is kept).
+        show_help : bool
+            Show the key bindings in the upper-left corner (``h`` toggles).
+        show_status : bool
+            Show pen, brush and last solve in the lower-left corner.
+        **designer_options
+            Passed to :class:`LightDesigner` (``lights``, ``material``, ``seed``, ``backend``).
+
+        Returns
+        -------
+        LightDesigner
+            The session; also :attr:`designer`.
+
+        Raises
+        ------
+        CrayonError
+            If the mesh cannot be used; a running session is then left as it was.
+        """
+        if isinstance(mesh, LightDesigner):
+            if designer_options:
+                raise InvalidArgumentError("designer options cannot be given with a LightDesigner")
+            designer, owned = mesh, False
+        else:
+            designer, owned = LightDesigner(mesh, **designer_options), True  # validate before tearing down
+        self._teardown_scene()
+        self._release_designer()
+        self.designer, self._owns_designer = designer, owned
+        self.actor = designer.add_to(self._plotter)
+        if self._cursor is None:
+            self._cursor = BrushCursor(self._plotter)
+        if self._mouse is None and self._plotter.iren is not None:
+            self._mouse = MouseStrokes(self, self._plotter.iren.interactor)
+        self.help_visible = bool(show_help)
+        self._show_status = bool(show_status)
+        self._help_actor = self._plotter.add_text(
+            _help_text(), position="upper_left", font_size=7, name="crayon-help", render=False,
+        )
+        self._help_actor.SetVisibility(self.help_visible)
+        self.message = f"{designer.mesh.n_points} vertices, {len(designer.lights)} light(s)"
+        self._sync()
+        self._emit("designer")
+        return designer
+
+    def disable(self) -> None:
+        """End the session: remove observers, marks, glyphs and texts (the mesh stays)."""
+        self._teardown_scene(keep_mesh=True)
+        if self._mouse is not None:
+            self._mouse.remove()
+            self._mouse = None
+        if self._cursor is not None:
+            self._cursor.remove()
+            self._cursor = None
+        self._release_designer()
+        self.pen = None
+
+    def _release_designer(self) -> None:
+        """Drop the session; close its backend (GL objects) when this component made it."""
+        if self.designer is not None and self._owns_designer:
+            self.designer.close()
+        self.designer, self._owns_designer = None, False
+
+    def _teardown_scene(self, keep_mesh: bool = False) -> None:
+        self._drag = None
+        self._marks.clear()
+        self._glyphs.clear()
+        for name in ("crayon-help", "crayon-status"):
+            self._plotter.remove_actor(name, render=False)
+        self._help_actor = self._status_actor = None
+        if self.actor is not None and not keep_mesh:
+            self._plotter.remove_actor(self.actor, render=False)
+            self.actor = None
+
+    def _require(self) -> LightDesigner:
+        if self.designer is None:
+            raise InvalidArgumentError("no crayon session: call plotter.crayon.enable(mesh) first")
+        return self.designer
+
+    # -- listeners -------------------------------------------------------------------
+    def add_listener(self, callback) -> None:
+        """Call ``callback(event: str)`` after every change.
+
+        Events: ``"designer"`` (new session), ``"pen"`` (pen or brush), ``"strokes"``
+        (pending strokes changed), ``"lights"`` (lights changed), ``"message"``.
+        """
+        self._listeners.append(callback)
+
+    def remove_listener(self, callback) -> None:
+        if callback in self._listeners:
+            self._listeners.remove(callback)
+
+    def _emit(self, event: str) -> None:
+        for callback in list(self._listeners):
+            callback(event)
+
+    def report(self, message: str) -> None:
+        """Show ``message`` in the status text and tell the listeners (``"message"``)."""
+        self.message = str(message)
+        self._update_status()
+        self._render()
+        self._emit("message")
+
+    # -- pen -------------------------------------------------------------------------
+    def set_pen(self, pen: str | None, radius_px: float | None = None) -> None:
+        """Choose the pen: ``"bright"`` (orange), ``"dark"`` (blue) or ``None`` (rotate).
+
+        Parameters
+        ----------
+        pen : {"bright", "dark", None}
+        radius_px : float, optional
+            Brush radius in pixels; unchanged if omitted.
+        """
+        if pen is not None and pen not in PENS:
+            raise InvalidArgumentError(f"pen must be 'bright', 'dark' or None, got {pen!r}")
+        if radius_px is not None:
+            self.set_radius(radius_px, notify=False)
+        self.pen = pen
+        self._drag = None
+        self._marks.clear_trail()
+        if pen is None and self._cursor is not None:
+            self._cursor.hide()
+        self._update_status()
+        self._render()
+        self._emit("pen")
+
+    def set_radius(self, radius_px: float, notify: bool = True) -> None:
+        """Set the brush radius in pixels (clipped to [1, 200])."""
+        if isinstance(radius_px, bool) or not isinstance(radius_px, (int, float, np.integer, np.floating)):
+            raise InvalidArgumentError(f"radius_px must be a number, got {radius_px!r}")
+        if not np.isfinite(radius_px) or radius_px <= 0:
+            raise InvalidArgumentError(f"radius_px must be finite and > 0, got {radius_px}")
+        self.radius_px = float(np.clip(radius_px, MIN_RADIUS_PX, MAX_RADIUS_PX))
+        if notify:
+            self._update_status()
+            self._render()
+            self._emit("pen")
+
+    # -- strokes (mouse handlers and replay_stroke share these) ------------------------
+    @property
+    def drawing(self) -> bool:
+        """Whether a stroke is being drawn (between press and release)."""
+        return self._drag is not None
+
+    def begin_stroke(self, xy, pen: str | None = None, radius_px: float | None = None) -> None:
+        """Start a stroke at display pixel ``xy`` (VTK y-up) with ``pen`` (default: active)."""
+        self._require()
+        pen = self.pen if pen is None else pen
+        if pen not in PENS:
+            raise InvalidArgumentError(f"no pen to stroke with: set_pen('bright' | 'dark') first, got {pen!r}")
+        if self.solving:
+            return
+        self._drag = _Drag(pen, self.radius_px if radius_px is None else float(radius_px))
+        self._marks.start_trail(pen)
+        self.extend_stroke(xy)
+
+    def extend_stroke(self, xy) -> None:
+        """Add display pixel ``xy`` to the stroke being drawn and draw it on the surface."""
+        if self._drag is None:
+            return
+        xy = (float(xy[0]), float(xy[1]))
+        if self._drag.xy and self._drag.xy[-1] == xy:
+            return
+        self._drag.xy.append(xy)
+        self._marks.extend_trail(self._surface_point(xy))
+        if self._cursor is not None:
+            self._cursor.show(xy, self._drag.radius_px, self._drag.pen)
+        self._render()
+
+    def finish_stroke(self) -> np.ndarray:
+        """Hand the drawn polyline to :meth:`LightDesigner.stroke`; return the hit point ids.
+
+        Raises
+        ------
+        InvalidStrokeError
+            If the stroke misses the model entirely (nothing is recorded then).
+        """
+        drag, self._drag = self._drag, None
+        self._marks.clear_trail()
+        if drag is None or not drag.xy:
+            return np.empty(0, dtype=np.int64)
+        d = self._require()
+        try:
+            ids = d.stroke(
+                np.asarray(drag.xy), camera=self._plotter.camera, window_size=tuple(self._plotter.window_size),
+                pen=drag.pen, radius_px=drag.radius_px,
+            )
+        finally:
+            self._sync()
+        self.message = f"{drag.pen} stroke: {len(ids)} vertices; {len(d.pending_strokes)} pending"
+        self._update_status()
+        self._render()
+        self._emit("strokes")
+        return ids
+
+    def replay_stroke(self, xy, pen: str | None = None, radius_px: float | None = None) -> np.ndarray:
+        """Replay a drag along the polyline ``xy`` (k, 2) display pixels, VTK y-up.
+
+        Runs exactly the press / move / release path of a mouse drag.
+
+        Parameters
+        ----------
+        xy : (k, 2) float
+        pen : {"bright", "dark"}, optional
+            Pen of this stroke (default: the active pen; the active pen is not changed).
+        radius_px : float, optional
+            Brush radius of this stroke (default: :attr:`radius_px`).
+
+        Returns
+        -------
+        (h,) int
+            Prepared-mesh ids of the vertices the stroke hit.
+        """
+        xy = np.asarray(xy, dtype=float)
+        if xy.ndim != 2 or xy.shape[1] != 2 or len(xy) == 0:
+            raise InvalidArgumentError(f"xy must have shape (k, 2) with k >= 1, got {xy.shape}")
+        self.begin_stroke(xy[0], pen=pen, radius_px=radius_px)
+        for point in xy[1:]:
+            self.extend_stroke(point)
+        return self.finish_stroke()
+
+    def hover(self, xy) -> None:
+        """Move the brush cursor to display pixel ``xy`` (mouse moves with a pen, no button)."""
+        if self._cursor is not None and self.pen is not None:
+            self._cursor.show(xy, self.radius_px, self.pen)
+            self._render()
+
+    def clear_strokes(self) -> None:
+        """Forget the pending strokes."""
+        self._require().clear_strokes()
+        self._sync()
+        self._emit("strokes")
+
+    def _surface_point(self, xy):
+        """The first surface point under display pixel ``xy`` (lifted off it), or ``None``."""
+        pm = self.designer.prepared
+        near, far = display_to_rays(np.asarray([xy]), self._plotter.camera, tuple(self._plotter.window_size))
+        t, sub, cell = vtk.mutable(0.0), vtk.mutable(0), vtk.mutable(0)
+        x, pc = [0.0, 0.0, 0.0], [0.0, 0.0, 0.0]
+        if not pm.locator.IntersectWithLine(near[0], far[0], 0.0, t, x, pc, sub, cell):
+            return None
+        return np.asarray(x) + MARK_OFFSET * pm.diagonal * pm.face_normals[int(cell)]
+
+    # -- solve and history -----------------------------------------------------------
+    def solve(self, **options):
+        """Solve for lights from the pending strokes and show them.
+
+        Parameters
+        ----------
+        **options
+            Passed to :meth:`LightDesigner.solve` (``method``, ``progress``, ...).
+
+        Returns
+        -------
+        SolveResult
+        """
+        d = self._require()
+        if self.solving:
+            raise InvalidArgumentError("a solve is already running")
+        self._drag = None
+        self.solving = True
+        try:
+            result = d.solve(**options)
+        finally:
+            self.solving = False
+            self._sync()
+        self.message = self._describe(result)
+        self._update_status()
+        self._render()
+        self._emit("lights")
+        return result
+
+    def repeat_last(self, **options):
+        """Apply the last input again (:meth:`LightDesigner.repeat_last`) and show the lights."""
+        d = self._require()
+        if self.solving:
+            raise InvalidArgumentError("a solve is already running")
+        self._drag = None
+        self.solving = True
+        try:
+            result = d.repeat_last(**options)
+        finally:
+            self.solving = False
+            self._sync()
+        self.message = self._describe(result) if hasattr(result, "lights") else "repeated last input"
+        self._update_status()
+        self._render()
+        self._emit("lights")
+        return result
+
+    def undo(self):
+        """Undo the last change of the designer and show its lights."""
+        return self._history("undo")
+
+    def redo(self):
+        """Redo the last undone change and show its lights."""
+        return self._history("redo")
+
+    def _history(self, what: str):
+        d = self._require()
+        if self.solving:
+            raise InvalidArgumentError(f"cannot {what} while a solve is running")
+        possible = d.can_undo if what == "undo" else d.can_redo
+        if not possible:
+            self.report(f"nothing to {what}")
+            return None
+        out = getattr(d, what)()
+        self._sync()
+        self.message = f"{what}: {len(d.lights)} light(s)"
+        self._update_status()
+        self._render()
+        self._emit("lights")
+        return out
+
+    def set_lights(self, lights) -> None:
+        """Replace the designer's lights (e.g. loaded from a file) and show them (undoable)."""
+        d = self._require()
+        if self.solving:
+            raise InvalidArgumentError("cannot change the lights while a solve is running")
+        d.lights = lights
+        self._sync()
+        self.message = f"{len(d.lights)} light(s) set"
+        self._update_status()
+        self._render()
+        self._emit("lights")
+
+    @staticmethod
+    def _describe(result) -> str:
+        def count(v):
+            return v if isinstance(v, (int, np.integer)) else len(v)
+
+        verdict = "solved" if getattr(result, "accepted", True) else "rejected"
+        return (f"{verdict}: {len(result.lights)} light(s), +{count(result.added)} -{count(result.removed)}, "
+                f"f={result.objective:.4g}")
+
+    # -- display ---------------------------------------------------------------------
+    @property
+    def light_glyphs(self) -> list:
+        """The arrow actors, one per light, in the order of :attr:`LightDesigner.lights`."""
+        return list(self._glyphs.actors)
+
+    @property
+    def mark_actors(self) -> dict:
+        """Actors of the pending strokes' marks, by pen."""
+        return dict(self._marks.pending_actors)
+
+    @property
+    def help_text(self) -> str:
+        """The key bindings as shown on screen."""
+        return _help_text()
+
+    def show_lights(self, visible: bool = True) -> None:
+        """Show or hide the light glyphs."""
+        self._glyphs.set_visible(visible)
+        self._render()
+
+    def highlight_light(self, index: int | None) -> None:
+        """Draw light ``index``'s glyph in red (``None``: no highlight)."""
+        self._glyphs.highlight(index)
+        self._render()
+
+    def toggle_help(self) -> None:
+        self.help_visible = not self.help_visible
+        if self._help_actor is not None:
+            self._help_actor.SetVisibility(self.help_visible)
+        self._render()
+
+    def _sync(self) -> None:
+        """Make the scene show the designer's state: lights, glyphs, pending marks."""
+        d = self.designer
+        if d is None:
+            return
+        set_scene_lights(self._plotter, d.lights)
+        self._glyphs.update(d.lights, d.prepared.diagonal)
+        pm = d.prepared
+        self._marks.show_pending(list(d.pending_strokes), pm.points, pm.normals, MARK_OFFSET * pm.diagonal)
+        self._update_status()
+
+    def _update_status(self) -> None:
+        if not self._show_status or self.designer is None:
+            return
+        pen = {"bright": "bright (orange)", "dark": "dark (blue)", None: "none (rotate)"}[self.pen]
+        text = f"pen: {pen}   brush: {self.radius_px:g} px\n{self.message}"
+        if self._status_actor is None:
+            self._status_actor = self._plotter.add_text(
+                text, position="lower_left", font_size=7, name="crayon-status", render=False,
+            )
+        else:
+            self._status_actor.SetText(0, text)
+
+    def _render(self) -> None:
+        if self._plotter.render_window is not None:
+            self._plotter.render()
+
+    # -- keys ------------------------------------------------------------------------
+    def bind_key(self, key: str, callback) -> None:
+        """Let one of the :data:`KEYS` call ``callback()`` instead of its default action.
+
+        The Qt viewer binds Enter and ``a`` to its own solve, which shows progress.
+        """
+        if key not in KEYS:
+            raise InvalidArgumentError(f"key must be one of {sorted(KEYS)}, got {key!r}")
+        if not callable(callback):
+            raise InvalidArgumentError("callback must be callable")
+        self._key_overrides[key] = callback
+
+    def key_action(self, key: str):
+        """The callable key ``key`` (a VTK keysym of :data:`KEYS`) runs."""
+        return self._key_overrides.get(key) or getattr(self, KEYS[key][0])
+
+    def press_key(self, key: str) -> None:
+        """Run the action of key ``key`` as a key press in the view would (scripts, tests)."""
+        if key not in KEYS:
+            raise InvalidArgumentError(f"key must be one of {sorted(KEYS)}, got {key!r}")
+        self.key_action(key)()
+
+    def _key_bright(self):
+        self.set_pen("bright")
+
+    def _key_dark(self):
+        self.set_pen("dark")
+
+    def _key_no_pen(self):
+        self.set_pen(None)
+
+    def _key_solve(self):
+        self.solve()
+
+    def _key_undo(self):
+        self.undo()
+
+    def _key_redo(self):
+        self.redo()
+
+    def _key_repeat(self):
+        self.repeat_last()
+
+    def _key_grow(self):
+        self.set_radius(self.radius_px + max(1.0, round(self.radius_px * 0.25)))
+
+    def _key_shrink(self):
+        self.set_radius(max(MIN_RADIUS_PX, self.radius_px - max(1.0, round(self.radius_px * 0.2))))
+
+    def _key_help(self):
+        self.toggle_help()
+
+    # -- pyvista lifecycle -----------------------------------------------------------
+    def __plotter_close__(self) -> None:
+        """Release the observers and drop the session when the plotter closes."""
+        if self._mouse is not None:
+            self._mouse.remove()
+            self._mouse = None
+        self._listeners = []
+        self._key_overrides = {}
+        self._teardown_scene()
+        self._release_designer()
+        self.actor = None
+        self._cursor = None
