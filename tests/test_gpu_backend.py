@@ -16,7 +16,6 @@ import logging
 import os
 import subprocess
 import sys
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -230,6 +229,19 @@ def test_sizes_and_padding_sum_exactly(gpu, n):
     np.testing.assert_allclose(gpu.data_terms(lights), ref.data_terms(lights), rtol=REL_TERMS, atol=1e-12)
 
 
+@pytest.mark.gl
+def test_a_smaller_problem_of_the_same_size_class_leaves_no_stale_sums(gpu):
+    """Passes only touch the rows holding vertices: rows a larger earlier problem wrote
+    (same 64x64 texture) must not leak into a later, smaller problem's sums."""
+    none = LightArrays.from_spotlights([], Frame(np.zeros(3), 1.0))
+    for n in (4000, 1100):
+        pts = np.random.default_rng(n).normal(size=(n, 3))
+        problem = Problem(pts, pts, np.zeros(n), np.ones(n), np.zeros(n, int), Material(ambient=0.25), None,
+                          Effects(False, False, False))
+        gpu.set_problem(problem)
+        assert gpu.data_terms(none).tolist() == [0.25 * n, 0.0]
+
+
 # -- resources, window sharing ----------------------------------------------------------------
 def _handles(backend):
     return [t.GetHandle() for t in backend.textures]
@@ -381,5 +393,4 @@ def test_set_problem_needs_an_eye_for_specular(gpu):
 
 
 if __name__ == "__main__" and sys.argv[1:2] == ["--child"]:
-    sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
     _child_main(sys.argv[2])

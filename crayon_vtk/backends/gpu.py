@@ -34,6 +34,8 @@ MAX_LIGHTS = 16
 MIN_GL_VERSION = (3, 2)
 
 _FLOAT = vtk.VTK_FLOAT
+_GL_SCISSOR_TEST = 0x0C11
+_GL_COLOR_BUFFER_BIT = 0x00004000
 
 
 def _shader_source(name: str) -> str:
@@ -52,6 +54,11 @@ def texture_side(n: int) -> int:
     while side * side < n:
         side *= 2
     return side
+
+
+def used_rows(n: int, side: int) -> int:
+    """Rows of a ``side``-wide texture that hold the first ``n`` texels (at least 1)."""
+    return max(1, -(-n // side))
 
 
 def gl_version(window) -> tuple[int, int]:
@@ -321,6 +328,7 @@ class GpuBackend(ObjectiveBackend):
                 self._buffers = self._create_buffers(side)
             for tex, arr in zip(self._buffers.data, _vertex_data(problem, side)):
                 _fill_texture(tex, side, 4, arr)
+            self._clear_targets()
         super().set_problem(problem)
 
     def _create_buffers(self, side: int) -> _Buffers:
@@ -368,6 +376,7 @@ class GpuBackend(ObjectiveBackend):
         starts = list(range(0, max(lights.m, 1), MAX_LIGHTS))
         if len(starts) > 1 and not buffers.accum:
             buffers.accum = [_Target.create(self.window, buffers.side, 1) for _ in range(2)]
+            self._clear_targets()
         base = None
         for k, start in enumerate(starts):
             last = k == len(starts) - 1
@@ -394,25 +403,46 @@ class GpuBackend(ObjectiveBackend):
         inputs = dict(zip(("u_points", "u_normals", "u_extra"), self._buffers.data))
         if base is not None:
             inputs["u_base"] = base.texture
-        self._draw(key, program, inputs, target)
+        self._draw(key, program, inputs, target, used_rows(p.n, target.side))
 
     def _reduce(self) -> None:
         """Sum 2x2 blocks level by level down to the 1x1 texel."""
         levels = self._buffers.levels
+        rows = used_rows(self.problem.n, levels[0].side)
         for src, dst in zip(levels[:-1], levels[1:]):
+            rows = (rows + 1) // 2
             program = self._pass(("reduce",)).bind()
-            self._draw(("reduce",), program, {"u_source": src.texture}, dst)
+            self._draw(("reduce",), program, {"u_source": src.texture}, dst, rows)
 
-    def _draw(self, key, program, inputs: dict, target: _Target) -> None:
+    def _draw(self, key, program, inputs: dict, target: _Target, rows: int) -> None:
+        """Draw pass ``key`` into the first ``rows`` rows of ``target``.
+
+        Rows past them are never written after :meth:`_clear_targets`, so they stay 0:
+        the work is proportional to the vertices, not to the padded square.
+        """
         for name, tex in inputs.items():
             tex.Activate()
             program.SetUniformi(name, tex.GetTextureUnit())
         target.fbo.Bind()
         target.fbo.ActivateDrawBuffer(0)
-        target.fbo.Start(target.side, target.side)
+        target.fbo.Start(target.side, target.side)  # viewport = texture; blend, depth, scissor off
+        state = self.window.GetState()
+        state.vtkglEnable(_GL_SCISSOR_TEST)
+        state.vtkglScissor(0, 0, target.side, rows)
         self._passes[key].draw()
         for tex in inputs.values():
             tex.Deactivate()
+
+    def _clear_targets(self) -> None:
+        """Zero every render target once per problem (the passes leave unused rows alone)."""
+        state = self.window.GetState()
+        for target in self._buffers.levels + self._buffers.accum:
+            target.fbo.Bind()
+            target.fbo.ActivateDrawBuffer(0)
+            target.fbo.Start(target.side, target.side)
+            state.vtkglColorMask(1, 1, 1, 1)
+            state.vtkglClearColor(0.0, 0.0, 0.0, 0.0)
+            state.vtkglClear(_GL_COLOR_BUFFER_BIT)
 
     def _pass(self, key) -> _Pass:
         if key not in self._passes:
