@@ -14,11 +14,14 @@ from .numpy_backend import NumpyBackend
 
 log = logging.getLogger("crayon_vtk")
 
-#: Sample size from which "auto" prefers the GPU pass. Measured by
-#: ``python -m benchmarks.bench_backends`` (benchmarks/results/backends.md): on Mesa
-#: llvmpipe (2 cores) one GPU evaluation costs less than numpy's from about 1-2k vertices
-#: with 6 lights; the value is rounded up because a GL context costs ~0.1 s to create.
-GPU_CROSSOVER_VERTICES = 4000
+#: Sample size from which "auto" prefers the GPU pass, set from
+#: ``python -m benchmarks.bench_backends`` (benchmarks/results/backends.md) on Mesa
+#: llvmpipe, 2 cores. One GPU evaluation beats numpy's from about 1k vertices, but a solve
+#: needs ~5x more of them (finite differences, where numpy has analytic gradients), and
+#: numpy's solves were faster at every measured sample size (up to ~100k). So "auto" keeps
+#: numpy except for huge problems, where numpy's (n, m, 3) float64 temporaries cost GBs.
+#: Re-measure on hardware GPUs; assign this module attribute to change the choice.
+GPU_CROSSOVER_VERTICES = 1_000_000
 
 BACKEND_NAMES = ("numpy", "gpu", "auto")
 
@@ -70,7 +73,7 @@ def make_backend(name: str, n_vertices: int, render_window=None) -> ObjectiveBac
         return NumpyBackend()
     if name == "gpu":
         return _gpu(render_window)
-    if n_vertices < GPU_CROSSOVER_VERTICES:
+    if n_vertices < GPU_CROSSOVER_VERTICES:  # read at call time: assignable
         log.info("backend auto -> numpy: %d sample vertices < GPU crossover %d", n_vertices, GPU_CROSSOVER_VERTICES)
         return NumpyBackend()
     try:

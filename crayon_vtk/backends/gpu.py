@@ -279,6 +279,10 @@ class GpuBackend(ObjectiveBackend):
 
     name = "gpu"
     has_gradient = False
+    #: Forward-difference step (in the solver's parameters) that float32 values support:
+    #: scipy's default 1e-8 moves f less than float32 resolves, so the gradient is noise.
+    #: Measured: L-BFGS-B with eps=1e-4 reaches numpy's f; with 1e-8 it stops 30x higher.
+    finite_difference_step = 1e-4
 
     def __init__(self, render_window=None):
         super().__init__()

@@ -1,0 +1,281 @@
+"""Seconds per objective evaluation, GPU shader pass vs numpy, and full solves per backend.
+
+Run: ``python -m benchmarks.bench_backends [--repeats N] [--sizes ...] [--no-solve]``.
+Writes ``benchmarks/results/backends.md`` and prints it. Everything is measured in one run
+on the same machine: synthetic vertices on a sphere (Fibonacci lattice), 6 spotlights with
+specular and cones (VTK's default lights have no attenuation), 20% hit vertices.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import platform
+import statistics
+import time
+from pathlib import Path
+
+import numpy as np
+
+from crayon_vtk.backends import NumpyBackend
+from crayon_vtk.backends.base import Problem
+from crayon_vtk.material import Material
+from crayon_vtk.shading import Effects, LightArrays
+
+SIZES = [10_000, 50_000, 200_000, 1_000_000]
+CROSSOVER_SIZES = [256, 512, 1024, 2048, 4096, 8192]
+N_LIGHTS = 6
+MATERIAL = Material(ambient=0.1, diffuse=0.7, specular=0.3, specular_power=15.0)
+EFFECTS = Effects(specular=True, cone=True, attenuation=False)
+RESULTS = Path(__file__).parent / "results" / "backends.md"
+
+
+# -- synthetic problem ----------------------------------------------------------------------
+def sphere_problem(n: int, seed: int = 0) -> Problem:
+    """``n`` vertices on a sphere of radius 0.5 (frame units) with outward normals."""
+    rng = np.random.default_rng(seed)
+    k = np.arange(n) + 0.5
+    z = 1.0 - 2.0 * k / n
+    phi = np.pi * (1.0 + 5.0**0.5) * k
+    rxy = np.sqrt(1.0 - z * z)
+    normals = np.c_[rxy * np.cos(phi), rxy * np.sin(phi), z]
+    groups = (rng.uniform(size=n) >= 0.2).astype(int)
+    n_hit = max(int(np.sum(groups == 0)), 1)
+    weights = np.where(groups == 0, 0.7 / n_hit, 0.1 / max(n - n_hit, 1))
+    return Problem(0.5 * normals, normals, rng.uniform(size=n), weights, groups, MATERIAL,
+                   np.array([1.2, 1.0, 0.9]), EFFECTS)
+
+
+def sphere_rig(m: int = N_LIGHTS, seed: int = 1) -> LightArrays:
+    """``m`` spotlights at distance ~1 aimed near the centre, cones 20-45 degrees."""
+    rng = np.random.default_rng(seed)
+    pos = rng.normal(size=(m, 3))
+    pos /= np.linalg.norm(pos, axis=1, keepdims=True)
+    aim = 0.1 * rng.normal(size=(m, 3)) - pos
+    aim /= np.linalg.norm(aim, axis=1, keepdims=True)
+    cone = np.radians(rng.uniform(20.0, 45.0, m))
+    return LightArrays(pos, aim, rng.uniform(0.3, 0.7, m), cone, rng.uniform(0.0, 2.0, m),
+                       np.tile([1.0, 0.0, 0.0], (m, 1)), np.ones(m, bool))
+
+
+def median_seconds(fn, repeats: int, budget_s: float = 3.0) -> float:
+    """Median wall time of ``fn()`` over ``repeats`` calls (fewer, but >= 3, past ``budget_s``)."""
+    times = []
+    start = time.perf_counter()
+    while len(times) < repeats and (len(times) < 3 or time.perf_counter() - start < budget_s):
+        t = time.perf_counter()
+        fn()
+        times.append(time.perf_counter() - t)
+    return statistics.median(times)
+
+
+def time_evaluations(gpu, n: int, repeats: int, with_grad: bool = True) -> dict:
+    """Median seconds of one evaluation at ``n`` vertices on each backend."""
+    problem, lights = sphere_problem(n), sphere_rig()
+    ref = NumpyBackend()
+    ref.set_problem(problem)
+    gpu.set_problem(problem)
+    gpu.data_terms(lights)  # compile/warm up outside the timing
+    row = {"n": n,
+           "gpu": median_seconds(lambda: gpu.data_terms(lights), 3 * repeats),
+           "numpy": median_seconds(lambda: ref.data_terms(lights), repeats)}
+    if with_grad:
+        row["numpy_grad"] = median_seconds(lambda: ref.data_terms_and_grad(lights, 0.0, 0.0), repeats)
+    want, got = ref.data_terms(lights), gpu.data_terms(lights)
+    row["rel_diff"] = float(np.max(np.abs(got / want - 1.0)))
+    return row
+
+
+def crossover(rows: list[dict], slow: str = "numpy", fast: str = "gpu") -> int | None:
+    """Smallest measured n from which ``fast`` beats ``slow`` at every larger measured n."""
+    best = None
+    for row in sorted(rows, key=lambda r: -r["n"]):
+        if row.get(fast) is None or row.get(slow) is None or row[fast] >= row[slow]:
+            break
+        best = row["n"]
+    return best
+
+
+# -- full solves -----------------------------------------------------------------------------
+def sphere_mesh(n_vertices: int):
+    """A ``pv.Sphere`` with about ``n_vertices`` points."""
+    import pyvista as pv
+
+    r = int(np.sqrt(n_vertices / 2.0)) + 2
+    return pv.Sphere(theta_resolution=2 * r, phi_resolution=r)
+
+
+def paint_dim_patch(designer, radius_frac: float = 0.06) -> None:
+    """Paint bright a patch around the dimmest-third vertex facing the eye (a typical stroke)."""
+    pm = designer.prepared
+    c = designer.intensities()
+    view = designer.eye - pm.center
+    view /= np.linalg.norm(view)
+    front = pm.normals @ view > 0.3
+    seed_vertex = np.flatnonzero(front & (c < np.percentile(c[front], 30)))[0]
+    ids = np.flatnonzero(np.linalg.norm(pm.points - pm.points[seed_vertex], axis=1) < radius_frac * pm.diagonal)
+    designer.paint(ids, "bright")
+
+
+def full_solve_seconds(prepared, backend: str, repeats: int = 3, seed: int = 0, **solve_options) -> dict | None:
+    """Median seconds of ``LightDesigner(prepared, backend=...).solve(**solve_options)``.
+
+    One untimed warm-up solve first (it fills the mesh's cached edges and kd-tree); then the
+    designer and its stroke are rebuilt for each repeat and only ``solve()`` is timed, which
+    includes creating the backend (for the GPU: a GL context and its shaders).
+    Returns ``None`` while ``LightDesigner.solve`` is not implemented.
+
+    Returns
+    -------
+    dict with ``seconds``, ``f`` (final objective), ``evaluations``, ``sample`` (problem size)
+    and ``backend`` (the backend the solve used), of the median run.
+    """
+    import crayon_vtk as cv
+
+    runs = []
+    for k in range(repeats + 1):
+        d = cv.LightDesigner(prepared, seed=seed, backend=backend)
+        paint_dim_patch(d)
+        t = time.perf_counter()
+        try:
+            res = d.solve(**solve_options)
+        except NotImplementedError:
+            return None
+        seconds = time.perf_counter() - t
+        problem = getattr(getattr(d, "_backend_obj", None), "problem", None)
+        getattr(d, "close", lambda: None)()  # release the GPU backend's GL objects
+        if k > 0:
+            runs.append(dict(seconds=seconds, f=res.objective, evaluations=res.evaluations,
+                             sample=None if problem is None else problem.n, backend=res.backend))
+    return sorted(runs, key=lambda r: r["seconds"])[len(runs) // 2]
+
+
+def same_quality(gpu: dict, ref: dict, rel: float = 0.1) -> bool:
+    """Whether a GPU solve reached the numpy solve's objective (within ``rel``, or 1e-4)."""
+    return gpu["f"] <= ref["f"] * (1.0 + rel) + 1e-4
+
+
+def solve_crossover(pairs: list[tuple[dict, dict]]) -> int | None:
+    """Smallest measured sample size from which GPU solves are faster at equal quality."""
+    rows = [{"n": ref["sample"], "numpy": ref["seconds"],
+             "gpu": gpu["seconds"] if same_quality(gpu, ref) else None} for ref, gpu in pairs if ref and gpu]
+    return crossover(rows)
+
+
+# -- report -------------------------------------------------------------------------------------
+SWEEP_MESH = 200_000
+SWEEP_N_OTHER = [2000, 8000, 32000, 100000]
+
+
+def _ms(s):
+    return "n/a" if s is None else f"{1e3 * s:.2f}"
+
+
+def _solve_cell(r):
+    if r is None:
+        return "n/a (solve not implemented)"
+    return f"{r['seconds']:.2f} s, f={r['f']:.4f}, {r['evaluations']} evals"
+
+
+def _eval_table(rows, solves) -> list[str]:
+    lines = ["| vertices | GPU ms/eval | numpy ms/eval | numpy / GPU | numpy value+grad ms | GPU vs numpy rel. diff |"
+             " full solve numpy | full solve GPU |",
+             "|---:|---:|---:|---:|---:|---:|---|---|"]
+    for row in rows:
+        sn, sg = solves.get(row["n"], (None, None))
+        sample = next((r["sample"] for r in (sn, sg) if r and r.get("sample")), None)
+        vert = f"{row['n']:,}" + (f" (solve sample {sample:,})" if sample else "")
+        lines.append(
+            f"| {vert} | {_ms(row['gpu'])} | {_ms(row['numpy'])} | {row['numpy'] / row['gpu']:.1f}x | "
+            f"{_ms(row.get('numpy_grad'))} | {row['rel_diff']:.1e} | {_solve_cell(sn)} | {_solve_cell(sg)} |")
+    return lines
+
+
+def _sweep_table(sweep) -> list[str]:
+    lines = [f"| solve sample (hits + V_other) | numpy solve | GPU solve | GPU same f (within 10%) |",
+             "|---:|---|---|---|"]
+    for ref, gpu in sweep:
+        if ref and gpu:
+            lines.append(f"| {ref['sample']:,} | {_solve_cell(ref)} | {_solve_cell(gpu)} | "
+                         f"{'yes' if same_quality(gpu, ref) else 'no'} |")
+    return lines
+
+
+def report(rows, small_rows, solves, sweep, device: str) -> str:
+    from crayon_vtk.backends import GPU_CROSSOVER_VERTICES
+
+    x_eval = crossover(small_rows + rows)
+    x_solve = solve_crossover(list(solves.values()) + sweep)
+    lines = [
+        "# Objective backends: GPU shader pass vs numpy",
+        "",
+        f"Machine: {platform.machine()}, {os.cpu_count()} cores (load average at the end "
+        f"{os.getloadavg()[0]:.1f}: other jobs share the CPU); GL: {device}. {N_LIGHTS} spotlights (specular + cones), "
+        "synthetic sphere vertices (20% hit), medians over repeats, all in one run "
+        "(`python -m benchmarks.bench_backends`).",
+        "",
+        "## Seconds per objective evaluation", "",
+    ] + _eval_table(rows, solves) + [
+        "",
+        "Full solve: `LightDesigner(sphere, backend=...).solve()` after one bright stroke (a 6%-of-diagonal patch); "
+        "the problem the backend sees is the hit vertices plus the V_other sample, not the whole mesh.",
+        "",
+        "## Crossover sweep, per evaluation", "",
+        "| vertices | GPU ms/eval | numpy ms/eval | numpy value+grad ms |", "|---:|---:|---:|---:|",
+    ] + [f"| {r['n']:,} | {_ms(r['gpu'])} | {_ms(r['numpy'])} | {_ms(r.get('numpy_grad'))} |" for r in small_rows]
+    if sweep:
+        lines += ["", f"## Full-solve sweep ({SWEEP_MESH:,}-vertex sphere, `solve(n_other=...)` varied)", ""]
+        lines += _sweep_table(sweep)
+    lines += [
+        "",
+        "## Crossovers",
+        "",
+        f"- per evaluation: the GPU pass is faster from {x_eval:,} vertices on" if x_eval else
+        "- per evaluation: the GPU pass was never faster at every larger measured size",
+        f"- full solve at equal quality: the GPU backend is faster from a {x_solve:,}-vertex sample on" if x_solve else
+        "- full solve at equal quality: the GPU backend was not faster at any measured sample size "
+        "(the solver uses analytic gradients with numpy and finite differences with the GPU pass)",
+        f"- `make_backend(\"auto\", n)` picks the GPU from n >= {GPU_CROSSOVER_VERTICES:,} "
+        "(`crayon_vtk.backends.GPU_CROSSOVER_VERTICES`)",
+    ]
+    return "\n".join(lines) + "\n"
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__)
+    ap.add_argument("--repeats", type=int, default=5)
+    ap.add_argument("--sizes", type=int, nargs="*", default=SIZES)
+    ap.add_argument("--no-solve", action="store_true", help="skip the full-solve columns")
+    args = ap.parse_args(argv)
+
+    import crayon_vtk as cv
+    from crayon_vtk.backends.gpu import GpuBackend, gl_version
+
+    gpu = GpuBackend()
+    device = f"{gpu.window.GetClassName()}, OpenGL %d.%d" % gl_version(gpu.window)
+    small_rows = [time_evaluations(gpu, n, args.repeats) for n in CROSSOVER_SIZES]
+    rows = []
+    for n in args.sizes:
+        rows.append(time_evaluations(gpu, n, args.repeats))
+        print(f"{n}: gpu {_ms(rows[-1]['gpu'])} ms, numpy {_ms(rows[-1]['numpy'])} ms", flush=True)
+    gpu.close()
+    solves, sweep = {}, []
+    if not args.no_solve:
+        for n in args.sizes:
+            prepared = cv.PreparedMesh(sphere_mesh(n))
+            solves[n] = (full_solve_seconds(prepared, "numpy"), full_solve_seconds(prepared, "gpu"))
+            print(f"{n}: solve numpy {_solve_cell(solves[n][0])}; gpu {_solve_cell(solves[n][1])}", flush=True)
+            if n == SWEEP_MESH:
+                for n_other in SWEEP_N_OTHER:
+                    pair = tuple(full_solve_seconds(prepared, b, repeats=1, n_other=n_other) for b in ("numpy", "gpu"))
+                    sweep.append(pair)
+                    print(f"  n_other {n_other}: numpy {_solve_cell(pair[0])}; gpu {_solve_cell(pair[1])}", flush=True)
+    text = report(rows, small_rows, solves, sweep, device)
+    RESULTS.parent.mkdir(parents=True, exist_ok=True)
+    RESULTS.write_text(text)
+    print(text)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
