@@ -4,6 +4,7 @@ the numerics live in their own modules (mesh, shading, strokes, target, solver).
 from __future__ import annotations
 
 import numpy as np
+from threadpoolctl import threadpool_limits
 
 import math
 import time
@@ -270,7 +271,10 @@ class LightDesigner:
         strokes = list(self.pending_strokes)
         snapshot = (list(self._lights), [dict(d) for d in self._dofs], list(self._history), self._cursor)
         try:
-            result = self._solve(strokes, opts, progress)
+            # The solve's arrays are small: BLAS threads only add wake-up latency (measured
+            # on 2 cores: 0.87 s -> 0.25 s per pelvis solve with one thread).
+            with threadpool_limits(limits=1, user_api="blas"):
+                result = self._solve(strokes, opts, progress)
         except Exception:
             self._lights, self._dofs, self._history, self._cursor = snapshot
             raise
@@ -304,23 +308,33 @@ class LightDesigner:
         backend = self._backend(len(ids))
         backend.set_problem(problem)
         evals0 = backend.evaluations
-        bright = field_.hit_sign > 0
-        aim_points = pm.points[hits[bright]] if bright.any() else pm.points[hits]
-
-        def make_sphere():
-            vis = None
+        def make_sphere(rig):
+            """Bins scored by the hit vertices and, where ``rig`` left parts of V_other below
+            their target (moved lights), by those deficits as implicit bright strokes."""
             sel = np.arange(len(hits))
+            vis = None
             if opts.visibility == "rays" or (opts.visibility == "auto" and effects.shadows):
                 from .visibility import bin_visibility
-                sel = rng.choice(len(hits), size=min(len(hits), 32), replace=False)
+
+                sel = np.sort(rng.choice(len(hits), size=min(len(hits), 32), replace=False))
                 vis = bin_visibility(pm, hits[sel], opts.n_bins)
-            return LightSphere.score(pm.center, pm.sphere_radius, pm.points[hits[sel]], pm.normals[hits[sel]],
-                                     field_.hit_sign[sel], opts.n_bins, vis)
+            ids_, signs, weights_ = hits[sel], field_.hit_sign[sel], np.ones(len(sel))
+            c = np.minimum(backend.intensities(LightArrays.from_spotlights(rig, frame)), 1.0)
+            deficit = (problem.targets - c)[len(hits):]
+            low = np.flatnonzero(deficit > 0.05)
+            if len(low):
+                ids_ = np.concatenate([ids_, other[low]])
+                signs = np.concatenate([signs, np.ones(len(low))])
+                weights_ = np.concatenate([weights_, np.minimum(deficit[low] / 0.2, 1.5) * len(sel) / max(len(other), 1) * 3])
+                if vis is not None:
+                    vis = np.vstack([vis, np.ones((len(low), vis.shape[1]))])
+            return LightSphere.score(pm.center, pm.sphere_radius, pm.points[ids_], pm.normals[ids_], signs,
+                                     opts.n_bins, vis, weights_)
 
         def compliance(rig):
             return self._compliance(rig, strokes, field_, current, opts)
 
-        out = staged_solve(self._lights, self._dofs, frame, backend, make_sphere, aim_points, opts, compliance, progress)
+        out = staged_solve(self._lights, self._dofs, frame, backend, make_sphere, opts, compliance, progress)
         rig, dofs = out["lights"], out["dofs"]
         removed = out["removed"]
         if opts.max_lights is not None and len(rig) > opts.max_lights:

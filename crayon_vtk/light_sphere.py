@@ -39,16 +39,20 @@ class LightSphere:
     radius: float
     directions: np.ndarray
     scores: np.ndarray
+    points: np.ndarray | None = None  # (h, 3) the scored vertices
+    contributions: np.ndarray | None = None  # (h, b) what each vertex added to each bin
 
     @classmethod
-    def score(cls, center, radius, hit_points, hit_normals, hit_sign, n_bins=400, visibility=None):
+    def score(cls, center, radius, hit_points, hit_normals, hit_sign, n_bins=400, visibility=None, weights=None):
         """Score bins from the hit vertices (paper 4.3).
 
-        A bright vertex adds ``w * max(0, n.q)`` to a bin, a dark one ``(1 - n.q) / 2``, with
-        ``q`` the unit vector from the vertex to the bin centre. ``visibility`` (h, b) in
-        [0, 1] is the paper's w from ray casts; ``None`` means every bin lights the vertex,
-        which is what VTK's shadowless rendering does. With visibility given, a dark vertex
-        also scores ``(1 - w)`` for bins it is hidden from (as published).
+        A bright vertex adds ``w * max(0, n.q)`` to a bin and a dark one ``(1 - w)(1 - n.q)``
+        (as published), with ``q`` the unit vector from the vertex to the bin centre and
+        ``w`` in [0, 1] the visibility of the bin from the vertex. ``visibility=None`` means
+        ``w = 1`` everywhere, which is what VTK's shadowless rendering does: every bin lights
+        the vertex, so a dark vertex then adds nothing (no new light can darken it; the
+        solver darkens by moving and dimming lights). ``weights`` (h,) scale each vertex's
+        contribution (default 1).
         """
         directions = equal_area_bins(n_bins)
         positions = center + radius * directions
@@ -57,10 +61,11 @@ class LightSphere:
         nq = np.einsum("hk,hbk->hb", hit_normals, q)
         bright = hit_sign > 0
         w = 1.0 if visibility is None else visibility
-        contrib = np.where(bright[:, None], w * np.maximum(nq, 0.0), 0.5 * (1.0 - nq))
-        if visibility is not None:
-            contrib = np.where(bright[:, None], contrib, (1.0 - w) * (1.0 - nq))
-        return cls(np.asarray(center, float), float(radius), directions, contrib.sum(axis=0))
+        contrib = np.where(bright[:, None], w * np.maximum(nq, 0.0), (1.0 - w) * (1.0 - nq))
+        if weights is not None:
+            contrib = contrib * np.asarray(weights, float)[:, None]
+        return cls(np.asarray(center, float), float(radius), directions, contrib.sum(axis=0),
+                   np.asarray(hit_points, float), contrib)
 
     def hot_spot_ratio(self) -> float:
         """std / max of the bin scores (paper 4.4: no clear hot spot once it exceeds K).
@@ -82,17 +87,20 @@ class LightSphere:
         ang = np.degrees(np.arccos(cosang))
         self.scores = self.scores * (1.0 - np.exp(-((ang / width_deg) ** 2)))
 
-    def initial_light(self, index: int, hit_points, aim: str = "hits", intensity: float = 0.5) -> Spotlight:
+    def initial_light(self, index: int, aim: str = "hits", intensity: float = 0.5) -> Spotlight:
         """The light a bin holds.
 
         ``aim="center"`` is the paper's: aimed at the sphere's centre with a 10 degree cone.
-        ``aim="hits"`` (default) aims at the hit region's centroid with a cone just covering
-        it: a narrow cone aimed at the centre can miss an off-centre stroke entirely, and a
-        light that touches no hit vertex has zero derivatives and gets deleted as useless.
+        ``aim="hits"`` (default) aims at the centroid of the vertices that scored this bin
+        highest, with a cone just covering them: a narrow cone aimed at the centre can miss
+        an off-centre stroke entirely, and a light that touches no hit vertex has zero
+        derivatives and gets deleted as useless.
         """
         position = self.center + self.radius * self.directions[index]
-        if aim == "center":
+        if aim == "center" or self.points is None:
             return Spotlight(position=position, focal_point=self.center, intensity=intensity, cone_angle=10.0)
+        share = self.contributions[:, index]
+        hit_points = self.points[share >= 0.5 * share.max()] if share.max() > 0 else self.points
         focal = hit_points.mean(axis=0)
         axis = focal - position
         axis /= np.linalg.norm(axis)

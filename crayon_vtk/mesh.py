@@ -26,8 +26,12 @@ def _read(source) -> pv.DataSet:
             data = pv.read(path)
         except Exception as exc:  # pyvista/VTK raise many types for unreadable files
             raise InvalidMeshError(f"{path}: not a mesh pyvista can read ({exc})") from None
-        if data is None:
+        if data is None or isinstance(data, pv.MultiBlock) and data.n_blocks == 0:
             raise InvalidMeshError(f"{path}: not a mesh pyvista can read")
+        if isinstance(data, pv.MultiBlock):
+            data = data.combine()
+        if data.n_points == 0:
+            raise InvalidMeshError(f"{path}: not a mesh pyvista can read (it holds no points)")
         return data
     if isinstance(source, pv.MultiBlock):
         raise InvalidMeshError("a MultiBlock is not a single mesh: combine() it or pick one block")

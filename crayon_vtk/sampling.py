@@ -20,7 +20,8 @@ def hit_regions(hit_ids, edges, n_points: int) -> list[np.ndarray]:
     return [hit_ids[labels == i] for i in range(n)]
 
 
-def srn_sample(points, hit_ids, edges, n_samples: int, rng: np.random.Generator, exclude=None) -> np.ndarray:
+def srn_sample(points, hit_ids, edges, n_samples: int, rng: np.random.Generator, exclude=None,
+               uniform_share: float = 0.3) -> np.ndarray:
     """Sample about ``n_samples`` vertices of V \\ V_h, more densely near the hit regions.
 
     Each vertex gets a random number r_i ~ U(0, 1) and a score growing with its distance to
@@ -28,6 +29,9 @@ def srn_sample(points, hit_ids, edges, n_samples: int, rng: np.random.Generator,
     score is ``1 - beta (1 - s_i)`` with ``s_i`` the distance normalised to [0, 1] and
     ``beta`` set so the expected sample size is ``n_samples``: selection probability falls
     linearly with distance, and the budget keeps f_retain cheap and from pinning the solve.
+    ``uniform_share`` of the selection probability is spread evenly over the mesh so the
+    sample stays "fairly representative of the whole mesh" (paper 5.2): without it, far
+    regions are so sparse that f_retain barely notices a moved key light.
 
     Returns
     -------
@@ -45,7 +49,9 @@ def srn_sample(points, hit_ids, edges, n_samples: int, rng: np.random.Generator,
     for c in centroids:
         dist = np.minimum(dist, np.linalg.norm(points - c, axis=1))
     s = dist / max(dist[candidates].max(), 1e-300)
-    closeness = np.where(candidates, 1.0 - s, 0.0) + np.where(candidates, 1e-3, 0.0)
+    near = np.where(candidates, 1.0 - s, 0.0)
+    near *= candidates.sum() / max(near.sum(), 1e-300)  # mean 1 over candidates
+    closeness = np.where(candidates, (1.0 - uniform_share) * near + uniform_share, 0.0)
     beta = n_samples / closeness.sum()
     for _ in range(20):  # probabilities clip at 1: rescale the rest to keep the budget
         p = np.minimum(1.0, beta * closeness)

@@ -32,12 +32,22 @@ class SolveOptions:
         Success also needs this fraction of each pen's painted vertices to move the asked
         way by ``compliance_margin`` of the asked change (f < T_f alone can pass while a
         stroke is largely unmet).
+    stage1_dofs : tuple of str
+        DOFs of the existing lights in stage 1. The paper moves only position and intensity;
+        by default direction and cone move too, which darkens a stroke by re-aiming the key
+        light with half the change elsewhere (measured on the pelvis: mean far-field change
+        0.038 instead of 0.076). ``("position", "intensity")`` is the paper's stage 1.
+    retain_tolerance : float
+        Success also needs the mean |c - t| over V_other to stay below this: the rest of
+        the model keeps its look. Moving existing lights (stage 1) is only kept when it
+        does, or when nothing better is found.
     """
 
     method: str = "fast"
     threshold: float = 0.2
     compliance_floor: float = 0.8
     compliance_margin: float = 0.25
+    retain_tolerance: float = 0.03
     max_new_lights: int = 5
     hot_spot_k: float = 0.4
     n_bins: int = 400
@@ -52,6 +62,8 @@ class SolveOptions:
     falloff: float = 0.05
     max_lights: int | None = None
     prune_intensity: float = 0.01
+    stage1_dofs: tuple = DOF_KINDS
+    min_gain: float = 5e-4
 
     def __post_init__(self):
         from .errors import InvalidArgumentError
@@ -66,6 +78,10 @@ class SolveOptions:
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < 0:
                 raise InvalidArgumentError(f"{name} must be a non-negative integer, got {v!r}")
+        if not isinstance(self.min_gain, (int, float)) or not np.isfinite(self.min_gain) or self.min_gain < 0:
+            raise InvalidArgumentError(f"min_gain must be a finite number >= 0, got {self.min_gain!r}")
+        if not set(self.stage1_dofs) <= set(DOF_KINDS):
+            raise InvalidArgumentError(f"stage1_dofs must be drawn from {DOF_KINDS}, got {self.stage1_dofs!r}")
         if self.n_bins < 6:
             raise InvalidArgumentError(f"n_bins must be >= 6, got {self.n_bins}")
         for name in ("threshold", "compliance_floor", "compliance_margin", "hot_spot_k", "tol", "abs_eps", "fd_step", "falloff"):
@@ -197,11 +213,10 @@ def enabled_kinds(user_dofs, stage_kinds):
 
 
 ALL = set(DOF_KINDS)
-STAGE1 = {"position", "intensity"}
 INTENSITY = {"intensity"}
 
 
-def staged_solve(lights, user_dofs, frame, backend, make_sphere, hit_points, options: SolveOptions,
+def staged_solve(lights, user_dofs, frame, backend, make_sphere, options: SolveOptions,
                  compliance, progress=None):
     """Run the paper's stages from ``lights``.
 
@@ -211,8 +226,8 @@ def staged_solve(lights, user_dofs, frame, backend, make_sphere, hit_points, opt
     user_dofs : list of dict, per light ``{kind: bool}``; disabled kinds never move
     frame : Frame of the problem
     backend : ObjectiveBackend with the problem set
-    make_sphere : callable () -> LightSphere (scored lazily: stage 1 may already succeed)
-    hit_points : (h, 3) world positions of hit vertices (bright ones preferred) for aiming
+    make_sphere : callable (rig) -> LightSphere, scored lazily for the rig new lights join
+        (stage 1 may already succeed)
     compliance : callable (lights) -> (dict, bool), the stopping test's view of the strokes
     progress : callable (stage: str, fraction: float), optional
 
@@ -236,47 +251,89 @@ def staged_solve(lights, user_dofs, frame, backend, make_sphere, hit_points, opt
         stages.append(StageReport(name, f_before, f, backend.evaluations - e0, time.perf_counter() - t, False))
         return new_rig, f
 
-    f = objective_for(rig, [set()] * len(rig))(np.zeros(0))
-    history = [f]
-    report("start", 0.0)
-    if rig:
-        report("move existing lights", 0.05)
-        trial, f_new = run_stage("move existing lights", rig, [enabled_kinds(d, STAGE1) for d in dofs], f)
-        if f_new < f:
-            rig, f = trial, f_new
-            stages[-1].accepted = True
-            history.append(f)
-    comp, ok = compliance(rig)
-    success = f < options.threshold and ok
-    added = attempts = 0
-    if not success and options.max_new_lights > 0:
-        report("scoring the sphere of lights", 0.2)
-        sphere = make_sphere()
-        while added < options.max_new_lights and attempts < 2 * options.max_new_lights:
+    retain_weight = 0.1  # w2: the backend's group-1 sum is w2 * mean |c - t| over V_other
+
+    def retain_error(rig_):
+        return float(objective_for(rig_, [set()] * len(rig_)).terms(np.zeros(0))[1] / retain_weight)
+
+    def judge(rig_, f_):
+        """The stopping test: f below T_f and every pen's strokes met."""
+        comp_, ok_ = compliance(rig_)
+        return comp_, f_ < options.threshold and ok_
+
+    def preference(candidate):
+        """Order candidate rigs: success first; then the rest of the model kept; then f."""
+        rig_, f_, success_ = candidate[0], candidate[2], candidate[4]
+        return (not success_, retain_error(rig_) if success_ else 0.0, f_)
+
+    def greedy(rig_, dofs_, f_, label):
+        """Add hot-spot lights to ``rig_`` (paper 4.4).
+
+        Returns (rig, dofs, f, added, success, path) with ``path`` the f after each kept light.
+        """
+        report(f"scoring the sphere of lights ({label})", 0.2)
+        sphere = make_sphere(rig_)
+        added = attempts = 0
+        success, path = False, []
+        while added < options.max_new_lights and attempts < options.max_new_lights + 2:
             ratio = sphere.hot_spot_ratio()
             if ratio > options.hot_spot_k:
-                stages.append(StageReport("hot-spot test", f, f, 0, 0.0, False, f"no clear hot spot (std/(max-mean) = {ratio:.2f} > K)"))
+                stages.append(StageReport(f"{label}: hot-spot test", f_, f_, 0, 0.0, False,
+                                          f"no clear hot spot (std/max = {ratio:.2f} > K)"))
                 break
             attempts += 1
             b = sphere.best()
+            new = sphere.initial_light(b, aim=options.aim)
             sphere.attenuate(b)
-            new = sphere.initial_light(b, hit_points, aim=options.aim)
-            report(f"adding light {added + 1}", 0.2 + 0.7 * attempts / (2 * options.max_new_lights))
-            kinds = [enabled_kinds(d, INTENSITY) for d in dofs] + [set(ALL)]
-            trial, f_new = run_stage(f"add light at bin {b}", rig + [new], kinds, f)
-            if not f_new < f - 1e-9:
-                stages[-1].note = "deleted: f did not decrease"
+            report(f"adding light {added + 1}", 0.2 + 0.7 * attempts / (options.max_new_lights + 2))
+            kinds = [enabled_kinds(d, INTENSITY) for d in dofs_] + [set(ALL)]
+            trial, f_new = run_stage(f"{label}: add light at bin {b}", rig_ + [new], kinds, f_)
+            if not f_new < f_ - options.min_gain:
+                stages[-1].note = f"deleted: f did not decrease by min_gain ({options.min_gain})"
                 continue
-            rig, f = trial, f_new
-            dofs.append({k: True for k in DOF_KINDS})
+            rig_, f_ = trial, f_new
+            dofs_ = dofs_ + [{k: True for k in DOF_KINDS}]
             stages[-1].accepted = True
-            history.append(f)
+            path.append(f_)
             added += 1
-            comp, ok = compliance(rig)
-            success = f < options.threshold and ok
+            _, success = judge(rig_, f_)
             if success:
                 break
             stages[-1].note = "kept; frozen to intensity for the next stage"
+        return rig_, dofs_, f_, added, success, path
+
+    f = objective_for(rig, [set()] * len(rig))(np.zeros(0))
+    history = [f]
+    moved = None  # stage 1's rig when it relights the rest of the model
+    report("start", 0.0)
+    if rig:
+        report("move existing lights", 0.05)
+        kinds = [enabled_kinds(d, set(options.stage1_dofs)) for d in dofs]
+        trial, f_new = run_stage("move existing lights", rig, kinds, f)
+        if f_new < f:
+            if retain_error(trial) <= options.retain_tolerance:
+                rig, f = trial, f_new
+                stages[-1].accepted = True
+                history.append(f)
+            else:  # it relights the whole model: see first whether new lights do better
+                moved = (trial, [dict(d) for d in dofs], f_new, 0, judge(trial, f_new)[1], [f_new])
+                stages[-1].note = f"set aside: changes the rest of the model (retain error {retain_error(trial):.3f})"
+    _, success = judge(rig, f)
+    candidates = [(rig, dofs, f, 0, success, [])]
+    if not success and options.max_new_lights > 0:
+        candidates[0] = greedy(rig, dofs, f, "new lights")
+    if moved is not None:
+        candidates.append(moved)
+        if not candidates[0][4] and not moved[4] and options.max_new_lights > 0:
+            # Neither works alone: keep the moved lights and add fill lights to them (the
+            # sphere then also scores where the rest of the model fell below its target).
+            fill = greedy(moved[0], moved[1], moved[2], "fill lights")
+            candidates.append(fill[:5] + ([moved[2]] + fill[5],))
+    best = min(candidates, key=preference)
+    rig, dofs, f, added, success, path = best
+    history += path
+    if best is not candidates[0]:
+        stages.append(StageReport("choice", history[0], f, 0, 0.0, True, "kept the moved lights"))
     removed = 0
     # Prune lights the solve switched off (keeps the rig small and exportable).
     keep = [i for i, s in enumerate(rig) if s.intensity >= options.prune_intensity]
@@ -286,9 +343,8 @@ def staged_solve(lights, user_dofs, frame, backend, make_sphere, hit_points, opt
             removed += len(rig) - len(keep)
             rig, dofs, f = [rig[i] for i in keep], [dofs[i] for i in keep], f_pruned
             history.append(f)
-    comp, ok = compliance(rig)
-    success = f < options.threshold and ok
-    if f < options.threshold and not ok:
+    comp, success = judge(rig, f)
+    if f < options.threshold and not success:
         warnings.append("f fell below the threshold but some strokes are not met (see compliance)")
     elif not success:
         warnings.append(f"threshold not reached: f = {f:.4f} (T_f = {options.threshold})")
