@@ -192,7 +192,7 @@ def _eval_table(rows, solves) -> list[str]:
 
 
 def _sweep_table(sweep) -> list[str]:
-    lines = [f"| solve sample (hits + V_other) | numpy solve | GPU solve | GPU same f (within 10%) |",
+    lines = ["| solve sample (hits + V_other) | numpy solve | GPU solve | GPU same f (within 10%) |",
              "|---:|---|---|---|"]
     for ref, gpu in sweep:
         if ref and gpu:

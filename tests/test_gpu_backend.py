@@ -170,7 +170,7 @@ def test_agrees_on_osmesa_in_a_child_process(real_mesh, tmp_path):
     real_mesh("pelvis_left_vhf.ply").save(path)
     env = dict(os.environ, VTK_DEFAULT_OPENGL_WINDOW="vtkOSOpenGLRenderWindow")
     proc = subprocess.run([sys.executable, __file__, "--child", str(path)], env=env,
-                          capture_output=True, text=True, timeout=120)
+                          capture_output=True, text=True, timeout=120, check=False)
     assert proc.returncode == 0, proc.stdout[-2000:] + proc.stderr[-2000:]
     report = json.loads(proc.stdout.strip().splitlines()[-1])
     assert report["window"] == "vtkOSOpenGLRenderWindow"
@@ -362,6 +362,36 @@ def test_make_backend_gpu_when_large(gpu, caplog):
 
 
 @pytest.mark.gl
+def test_available_backends_lists_gpu(gpu):
+    from crayon_vtk.backends import available_backends
+
+    assert available_backends() == ["numpy", "gpu"]
+
+
+@pytest.mark.gl
+def test_the_context_belongs_to_its_thread(gpu):
+    import threading
+
+    pts = np.eye(3)
+    gpu.set_problem(Problem(pts, pts, np.zeros(3), np.ones(3), np.zeros(3, int), Material(), None,
+                            Effects(False, False, False)))
+    none = LightArrays.from_spotlights([], Frame(np.zeros(3), 1.0))
+    raised = []
+
+    def evaluate():
+        try:
+            gpu.data_terms(none)
+        except BackendUnavailableError as exc:
+            raised.append(str(exc))
+
+    worker = threading.Thread(target=evaluate)
+    worker.start()
+    worker.join()
+    assert raised and "thread" in raised[0]
+    assert gpu.data_terms(none)[0] == pytest.approx(3 * Material().ambient, rel=1e-6)
+
+
+@pytest.mark.gl
 def test_old_gl_context_is_refused_with_the_reason():
     """Mesa reporting OpenGL 3.1: "gpu" raises naming the version, "auto" falls back."""
     code = (
@@ -376,7 +406,8 @@ def test_old_gl_context_is_refused_with_the_reason():
         "print('AUTO', make_backend('auto', 10**6).name)\n"
     )
     env = dict(os.environ, MESA_GL_VERSION_OVERRIDE="3.1")
-    proc = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=60)
+    proc = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=60,
+                          check=False)
     assert proc.returncode == 0, proc.stderr[-2000:]
     refused = [line for line in proc.stdout.splitlines() if line.startswith("REFUSED")]
     assert refused and "OpenGL 3.1" in refused[0] and ">= 3.2" in refused[0]

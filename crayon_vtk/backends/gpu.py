@@ -78,7 +78,7 @@ def _require_context(window) -> None:
     if not window.GetInitialized() or version == (0, 0):
         raise BackendUnavailableError(f"no OpenGL context could be created ({window.GetClassName()})")
     if version < MIN_GL_VERSION:
-        need = "%d.%d" % MIN_GL_VERSION
+        need = ".".join(map(str, MIN_GL_VERSION))
         raise BackendUnavailableError(
             f"OpenGL {version[0]}.{version[1]} context ({window.GetClassName()}); the GPU backend needs >= {need}"
         )
@@ -511,7 +511,7 @@ class GpuBackend(ObjectiveBackend):
     def __del__(self):
         try:
             self.close()
-        except Exception:  # interpreter shutdown: VTK may already be gone
+        except Exception:  # noqa: BLE001, S110 - interpreter shutdown: VTK may already be gone
             pass
 
 
