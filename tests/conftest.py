@@ -58,3 +58,6 @@ def artifacts_dir() -> Path:
 @pytest.fixture
 def rng():
     return np.random.default_rng(1234)
+
+
+from tests.xvfb import xvfb_display  # noqa: E402,F401  (session X display for the Qt viewer tests)

@@ -1,0 +1,574 @@
+"""The crayon desktop viewer: a Qt window around ``plotter.crayon``.
+
+A thin layer over :class:`~crayon_vtk.plotter_component.CrayonComponent`: a toolbar with the
+two pens, the brush size, Solve / Undo / Redo / Repeat last input; a dock listing the lights
+with per-light DOF switches; a status bar with the solve's stage and progress; a File menu to
+open a mesh, load / save lights JSON and export a screenshot. Every action calls one
+component (or designer) method; the viewer holds no numerics.
+
+The keys of the component work while the 3-D view has the focus (``l`` bright pen, ``d``
+dark pen, ``n`` rotate, Enter solve, ``u`` undo, ``y`` redo, ``a`` repeat, ``[``/``]`` brush,
+``h`` help); the menus add the usual Ctrl+O / Ctrl+S / Ctrl+Z / Ctrl+Shift+Z shortcuts.
+
+Run it with ``crayon-vtk view MESH`` or ``python -m crayon_vtk view MESH``; with no mesh it
+opens the embedded frog skeleton (:func:`crayon_vtk.data.frog_skeleton`).
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+from pathlib import Path
+
+from .errors import CrayonError
+from .light_file import load_lights
+
+try:  # Qt is an optional dependency (the "qt" extra): fail only when the viewer is used.
+    from pyvistaqt import QtInteractor
+    from qtpy import QtCore, QtGui, QtWidgets
+except ImportError as _exc:  # pragma: no cover - exercised only without the extra
+    _QT_ERROR: ImportError | None = _exc
+else:
+    _QT_ERROR = None
+
+from . import plotter_component  # noqa: F401  (registers plotter.crayon)
+
+MESH_FILTER = "Meshes (*.ply *.stl *.obj *.vtk *.vtp *.vtu *.g *.off *.glb *.gltf);;All files (*)"
+LIGHTS_FILTER = "Lights JSON (*.json);;All files (*)"
+IMAGE_FILTER = "PNG image (*.png);;All files (*)"
+DOF_NAMES = ("position", "direction", "intensity", "cone")
+
+
+def _require_qt() -> None:
+    if _QT_ERROR is not None:
+        raise ImportError(
+            "the crayon viewer needs Qt: pip install 'crayon-vtk[qt]' (pyvistaqt and PyQt6)"
+        ) from _QT_ERROR
+
+
+def _swatch(rgb) -> "QtGui.QIcon":
+    """A square icon of one colour (the pens' crayons)."""
+    pix = QtGui.QPixmap(16, 16)
+    pix.fill(QtGui.QColor.fromRgbF(*rgb))
+    return QtGui.QIcon(pix)
+
+
+if _QT_ERROR is None:
+
+    class LightsPanel(QtWidgets.QScrollArea):
+        """Dock content: one box per light with its parameters and four DOF check boxes.
+
+        ``dof_boxes[i][name]`` is the check box of DOF ``name`` of light ``i``; toggling one
+        calls ``on_dofs(i, {name: bool, ...})`` with all four switches of that light.
+        """
+
+        def __init__(self, on_dofs, on_highlight=None, parent=None):
+            super().__init__(parent)
+            self._on_dofs = on_dofs
+            self._on_highlight = on_highlight
+            self.setWidgetResizable(True)
+            self.dof_boxes: list[dict] = []
+            self.labels: list = []
+            self._rebuild([], lambda i: {})
+
+        def show_lights(self, lights, dofs_of) -> None:
+            """Show ``lights`` (Spotlights); ``dofs_of(i)`` gives light ``i``'s DOF switches."""
+            self._rebuild(lights, dofs_of)
+
+        def _rebuild(self, lights, dofs_of) -> None:
+            body = QtWidgets.QWidget()
+            layout = QtWidgets.QVBoxLayout(body)
+            self.dof_boxes, self.labels = [], []
+            mono = QtGui.QFontDatabase.systemFont(QtGui.QFontDatabase.SystemFont.FixedFont)
+            for i, light in enumerate(lights):
+                box = QtWidgets.QGroupBox(f"Light {i + 1}")
+                inner = QtWidgets.QVBoxLayout(box)
+                label = QtWidgets.QLabel(self.describe(light))
+                label.setFont(mono)
+                label.setTextInteractionFlags(QtCore.Qt.TextInteractionFlag.TextSelectableByMouse)
+                inner.addWidget(label)
+                grid = QtWidgets.QGridLayout()
+                switches = dofs_of(i)
+                checks = {}
+                for k, name in enumerate(DOF_NAMES):
+                    check = QtWidgets.QCheckBox(name)
+                    check.setChecked(bool(switches.get(name, True)))
+                    check.setToolTip(f"let the solver change this light's {name}")
+                    check.toggled.connect(lambda _on, i=i: self._changed(i))
+                    grid.addWidget(check, k // 2, k % 2)
+                    checks[name] = check
+                inner.addLayout(grid)
+                if self._on_highlight is not None:
+                    box.installEventFilter(self)
+                    box.setProperty("light_index", i)
+                layout.addWidget(box)
+                self.dof_boxes.append(checks)
+                self.labels.append(label)
+            if not lights:
+                layout.addWidget(QtWidgets.QLabel("no lights"))
+            layout.addStretch(1)
+            self.setWidget(body)
+            self.setMinimumWidth(body.sizeHint().width() + self.verticalScrollBar().sizeHint().width() + 4)
+
+        @staticmethod
+        def describe(light) -> str:
+            p, d = light.position, light.direction
+            return (
+                f"I {light.intensity:.3f}  cone {light.cone_angle:.1f}\u00b0\n"
+                f"pos {p[0]:.3g}, {p[1]:.3g}, {p[2]:.3g}\n"
+                f"dir {d[0]:+.2f}, {d[1]:+.2f}, {d[2]:+.2f}"
+            )
+
+        def _changed(self, index: int) -> None:
+            self._on_dofs(index, {name: box.isChecked() for name, box in self.dof_boxes[index].items()})
+
+        def eventFilter(self, obj, event):  # noqa: N802 (Qt API)
+            kind = event.type()
+            if kind == QtCore.QEvent.Type.Enter:
+                self._on_highlight(obj.property("light_index"))
+            elif kind == QtCore.QEvent.Type.Leave:
+                self._on_highlight(None)
+            return False
+
+    class SolveProgress:
+        """Status-bar stage label and progress bar, fed by the solver's progress callback.
+
+        Each call pumps the Qt event loop, so the window repaints between solver stages.
+        """
+
+        def __init__(self, status_bar):
+            self.stage = QtWidgets.QLabel("")
+            self.bar = QtWidgets.QProgressBar()
+            self.bar.setRange(0, 100)
+            self.bar.setMaximumWidth(160)
+            self.bar.setVisible(False)
+            status_bar.addPermanentWidget(self.stage)
+            status_bar.addPermanentWidget(self.bar)
+            self.stages_seen: list[tuple[str, float]] = []
+
+        def start(self) -> None:
+            self.stages_seen = []
+            self.bar.setValue(0)
+            self.bar.setVisible(True)
+            self("solving", 0.0)
+
+        def __call__(self, stage: str, fraction: float) -> None:
+            self.stages_seen.append((stage, float(fraction)))
+            self.stage.setText(stage)
+            self.bar.setValue(int(round(100 * min(max(fraction, 0.0), 1.0))))
+            QtWidgets.QApplication.processEvents()
+
+        def stop(self) -> None:
+            self.bar.setVisible(False)
+            self.stage.setText("")
+
+    class CrayonViewer(QtWidgets.QMainWindow):
+        """Main window of the crayon desktop viewer.
+
+        Parameters
+        ----------
+        mesh : pyvista.DataSet | str | pathlib.Path, optional
+            The model; ``None`` opens :func:`crayon_vtk.data.frog_skeleton`.
+        designer_options : dict, optional
+            Passed to :class:`~crayon_vtk.LightDesigner` (``lights``, ``material``, ``seed``,
+            ``backend``) for this and every mesh opened later.
+        solve_options : dict, optional
+            Passed to every :meth:`LightDesigner.solve` (e.g. ``{"method": "paper"}``).
+        modal_dialogs : bool
+            Error dialogs block (``exec``) when True; when False (tests, scripts) they are shown
+            without blocking and kept in :attr:`error_box`.
+
+        Attributes
+        ----------
+        plotter : pyvistaqt.QtInteractor
+            The 3-D view; ``plotter.crayon`` is the component.
+        actions : dict of str -> QAction
+            ``bright``, ``dark``, ``rotate``, ``solve``, ``undo``, ``redo``, ``repeat``,
+            ``open``, ``load_lights``, ``save_lights``, ``screenshot``, ``quit``.
+        brush : QSpinBox
+            Brush radius in pixels.
+        lights_panel : LightsPanel
+        last_error : str
+            Text of the last error shown ("" if none).
+        """
+
+        def __init__(self, mesh=None, *, designer_options=None, solve_options=None,
+                     modal_dialogs: bool = True, parent=None):
+            super().__init__(parent)
+            self.setWindowTitle("crayon-vtk")
+            self.designer_options = dict(designer_options or {})
+            self.solve_options = dict(solve_options or {})
+            self.modal_dialogs = modal_dialogs
+            self.last_error = ""
+            self.error_box = None
+            self._busy = False
+            self.mesh_name = ""
+            self.plotter = QtInteractor(self, off_screen=False, auto_update=False)  # a window, even if pv.OFF_SCREEN
+            self.setCentralWidget(self.plotter)
+            self.crayon = self.plotter.crayon
+            self.actions: dict = {}
+            self._build_actions()
+            self._build_toolbar()
+            self._build_menus()
+            self._build_dock()
+            self.progress = SolveProgress(self.statusBar())
+            self.crayon.add_listener(self._on_crayon)
+            self.crayon.bind_key("Return", self.solve)
+            self.crayon.bind_key("a", self.repeat_last)
+            if mesh is None:
+                from .data import frog_skeleton
+
+                mesh, self.mesh_name = frog_skeleton(), "frog skeleton (embedded)"
+            elif isinstance(mesh, (str, Path)):
+                self.mesh_name = Path(mesh).name
+            self.crayon.enable(mesh, show_status=False, **self.designer_options)
+            self._set_title()
+
+        # -- construction ------------------------------------------------------------
+        def _action(self, name, text, slot, *, tip="", shortcut=None, checkable=False, icon=None):
+            action = QtGui.QAction(text, self)
+            if icon is not None:
+                action.setIcon(icon)
+            action.setToolTip(tip or text)
+            action.setStatusTip(tip or text)
+            if shortcut:
+                action.setShortcut(QtGui.QKeySequence(shortcut))
+            action.setCheckable(checkable)
+            action.triggered.connect(slot)
+            self.actions[name] = action
+            return action
+
+        def _build_actions(self):
+            from .plotter_component import PEN_COLORS
+
+            group = QtGui.QActionGroup(self)
+            group.setExclusive(True)
+            for name, text, pen, tip in (
+                ("rotate", "Rotate", None, "No pen: the mouse rotates the camera (key n)"),
+                ("bright", "Bright pen", "bright", "Orange pen: paint where it should be brighter (key l)"),
+                ("dark", "Dark pen", "dark", "Blue pen: paint where it should be darker (key d)"),
+            ):
+                icon = _swatch(PEN_COLORS[pen]) if pen else None
+                action = self._action(name, text, lambda _c=False, pen=pen: self.set_pen(pen),
+                                      tip=tip, checkable=True, icon=icon)
+                group.addAction(action)
+            self.actions["rotate"].setChecked(True)
+            self._action("solve", "Solve", self.solve, tip="Derive lights from the strokes (Enter)",
+                         shortcut="Ctrl+Return")
+            self._action("undo", "Undo", self.undo, tip="Back to the lights before the last solve (u)",
+                         shortcut=QtGui.QKeySequence.StandardKey.Undo)
+            self._action("redo", "Redo", self.redo, tip="Re-apply an undone solve (y)",
+                         shortcut=QtGui.QKeySequence.StandardKey.Redo)
+            self._action("repeat", "Repeat last input", self.repeat_last,
+                         tip="Apply the last strokes again from the current lights (a)")
+            self._action("clear", "Clear strokes", self.clear_strokes, tip="Forget the strokes not solved yet")
+            self._action("open", "Open mesh...", self._ask_open_mesh, shortcut=QtGui.QKeySequence.StandardKey.Open)
+            self._action("load_lights", "Load lights...", self._ask_load_lights, shortcut="Ctrl+L")
+            self._action("save_lights", "Save lights...", self._ask_save_lights,
+                         shortcut=QtGui.QKeySequence.StandardKey.Save)
+            self._action("screenshot", "Export screenshot...", self._ask_screenshot, shortcut="Ctrl+E")
+            self._action("quit", "Quit", self.close, shortcut=QtGui.QKeySequence.StandardKey.Quit)
+
+        def _build_toolbar(self):
+            bar = self.addToolBar("Crayon")
+            bar.setObjectName("crayon-toolbar")
+            bar.setToolButtonStyle(QtCore.Qt.ToolButtonStyle.ToolButtonTextBesideIcon)
+            for name in ("rotate", "bright", "dark"):
+                bar.addAction(self.actions[name])
+            bar.addSeparator()
+            bar.addWidget(QtWidgets.QLabel(" Brush "))
+            self.brush = QtWidgets.QSpinBox()
+            self.brush.setRange(1, 200)
+            self.brush.setSuffix(" px")
+            self.brush.setValue(int(round(self.crayon.radius_px)))
+            self.brush.setToolTip("Brush radius in pixels ([ and ] in the view)")
+            self.brush.valueChanged.connect(self._brush_changed)
+            bar.addWidget(self.brush)
+            bar.addSeparator()
+            for name in ("solve", "undo", "redo", "repeat", "clear"):
+                bar.addAction(self.actions[name])
+            self.toolbar = bar
+
+        def _build_menus(self):
+            menu = self.menuBar().addMenu("&File")
+            for name in ("open", "load_lights", "save_lights", "screenshot"):
+                menu.addAction(self.actions[name])
+            menu.addSeparator()
+            menu.addAction(self.actions["quit"])
+            edit = self.menuBar().addMenu("&Edit")
+            for name in ("undo", "redo", "repeat", "clear"):
+                edit.addAction(self.actions[name])
+            lights = self.menuBar().addMenu("&Lights")
+            for name in ("rotate", "bright", "dark", "solve"):
+                lights.addAction(self.actions[name])
+            show = QtGui.QAction("Show light glyphs", self, checkable=True, checked=True)
+            show.toggled.connect(self.crayon.show_lights)
+            lights.addAction(show)
+            self.actions["show_lights"] = show
+            help_menu = self.menuBar().addMenu("&Help")
+            keys = QtGui.QAction("Keys in the 3-D view", self)
+            keys.triggered.connect(lambda: self._show_message("Keys", self.crayon.help_text))
+            help_menu.addAction(keys)
+
+        def _build_dock(self):
+            dock = QtWidgets.QDockWidget("Lights", self)
+            dock.setObjectName("lights-dock")
+            self.lights_panel = LightsPanel(self.set_dofs, self.crayon.highlight_light)
+            dock.setWidget(self.lights_panel)
+            self.addDockWidget(QtCore.Qt.DockWidgetArea.RightDockWidgetArea, dock)
+            self.lights_dock = dock
+
+        # -- component events ----------------------------------------------------------
+        def _on_crayon(self, event: str) -> None:
+            c = self.crayon
+            if event == "pen":
+                self.actions[c.pen or "rotate"].setChecked(True)
+                if self.brush.value() != int(round(c.radius_px)):
+                    self.brush.blockSignals(True)
+                    self.brush.setValue(int(round(c.radius_px)))
+                    self.brush.blockSignals(False)
+            if event in ("designer", "lights"):
+                d = c.designer
+                self.lights_panel.show_lights(d.lights, d.dofs)
+            if c.message:
+                self.statusBar().showMessage(c.message)
+            self._update_enabled()
+
+        def _update_enabled(self) -> None:
+            d, busy = self.crayon.designer, self._busy or self.crayon.solving
+            has = d is not None
+            pending = has and bool(d.pending_strokes)
+            self.actions["solve"].setEnabled(pending and not busy)
+            self.actions["clear"].setEnabled(pending and not busy)
+            self.actions["undo"].setEnabled(has and d.can_undo and not busy)
+            self.actions["redo"].setEnabled(has and d.can_redo and not busy)
+            self.actions["repeat"].setEnabled(has and not busy)
+            for name in ("open", "load_lights", "save_lights", "bright", "dark", "rotate"):
+                self.actions[name].setEnabled(not busy)
+
+        def _brush_changed(self, value: int) -> None:
+            self.crayon.set_radius(float(value))
+
+        def _set_title(self) -> None:
+            d = self.crayon.designer
+            self.setWindowTitle(f"crayon-vtk - {self.mesh_name or 'mesh'} ({d.mesh.n_points} vertices)")
+
+        # -- commands (menus, toolbar and tests call these) ---------------------------
+        @property
+        def designer(self):
+            """The current :class:`~crayon_vtk.LightDesigner`."""
+            return self.crayon.designer
+
+        def set_pen(self, pen) -> None:
+            """Choose ``"bright"``, ``"dark"`` or ``None`` (rotate)."""
+            self.crayon.set_pen(pen)
+
+        def solve(self, **options):
+            """Solve from the pending strokes with a live progress bar; returns the result.
+
+            Errors (e.g. nothing painted) are shown in a dialog and give ``None``.
+            """
+            if self._busy:
+                return None
+            opts = {**self.solve_options, **options}
+            self.progress.start()
+            self._update_enabled_busy(True)
+            try:
+                result = self.crayon.solve(progress=self.progress, **opts)
+            except CrayonError as exc:
+                self.show_error("Solve", str(exc))
+                return None
+            finally:
+                self.progress.stop()
+                self._update_enabled_busy(False)
+            if result.warnings:
+                self.statusBar().showMessage(f"{self.crayon.message}; " + "; ".join(result.warnings))
+            return result
+
+        def repeat_last(self):
+            """Apply the last solved input again (paper 5.3); returns the result or ``None``."""
+            if self._busy:
+                return None
+            self.progress.start()
+            self._update_enabled_busy(True)
+            try:
+                return self.crayon.repeat_last(progress=self.progress, **self.solve_options)
+            except CrayonError as exc:
+                self.show_error("Repeat last input", str(exc))
+                return None
+            finally:
+                self.progress.stop()
+                self._update_enabled_busy(False)
+
+        def _update_enabled_busy(self, busy: bool) -> None:
+            self._busy = busy
+            self._update_enabled()
+
+        def undo(self) -> bool:
+            return bool(self.crayon.undo())
+
+        def redo(self) -> bool:
+            return bool(self.crayon.redo())
+
+        def clear_strokes(self) -> None:
+            self.crayon.clear_strokes()
+
+        def set_dofs(self, index: int, switches: dict) -> None:
+            """Per-light DOF switches from the lights panel -> :meth:`LightDesigner.set_dofs`."""
+            self.designer.set_dofs(index, **switches)
+
+        def open_mesh(self, path) -> bool:
+            """Start a new session on the mesh at ``path``; on failure keep the current one.
+
+            Returns
+            -------
+            bool
+                Whether the mesh was opened (an error dialog says why not).
+            """
+            try:
+                self.crayon.enable(path, show_status=False, **self.designer_options)
+            except CrayonError as exc:
+                self.show_error("Open mesh", f"Cannot open {Path(path).name}:\n{exc}")
+                return False
+            self.mesh_name = Path(path).name
+            self._set_title()
+            return True
+
+        def load_lights(self, path) -> bool:
+            """Replace the lights by those of a lights JSON file (undoable)."""
+            try:
+                self.crayon.set_lights(load_lights(path))
+            except CrayonError as exc:
+                self.show_error("Load lights", f"Cannot load {Path(path).name}:\n{exc}")
+                return False
+            return True
+
+        def save_lights(self, path) -> bool:
+            """Write the lights (and material) to a JSON file."""
+            try:
+                self.designer.save(path)
+            except (CrayonError, OSError) as exc:
+                self.show_error("Save lights", f"Cannot save {path}:\n{exc}")
+                return False
+            self.statusBar().showMessage(f"lights saved to {path}")
+            return True
+
+        def save_screenshot(self, path, *, window: bool = True) -> Path:
+            """Save the whole window (``window=True``) or only the 3-D view as a PNG."""
+            path = Path(path)
+            self.plotter.render()
+            QtWidgets.QApplication.processEvents()
+            widget = self if window else self.plotter
+            if not widget.grab().save(str(path)):
+                self.show_error("Export screenshot", f"Cannot write {path}")
+            return path
+
+        def show_error(self, title: str, message: str) -> str:
+            """Show an error dialog; returns its text (also kept in :attr:`last_error`)."""
+            self.last_error = message
+            box = QtWidgets.QMessageBox(QtWidgets.QMessageBox.Icon.Critical, title, message,
+                                        QtWidgets.QMessageBox.StandardButton.Ok, self)
+            self.error_box = box
+            if self.modal_dialogs:
+                box.exec()
+            else:
+                box.setModal(False)
+                box.show()
+            return message
+
+        def _show_message(self, title: str, message: str) -> None:
+            box = QtWidgets.QMessageBox(QtWidgets.QMessageBox.Icon.Information, title, message,
+                                        QtWidgets.QMessageBox.StandardButton.Ok, self)
+            box.exec() if self.modal_dialogs else box.show()
+
+        # -- file dialogs ------------------------------------------------------------
+        def _ask_open_mesh(self):
+            path, _ = QtWidgets.QFileDialog.getOpenFileName(self, "Open mesh", "", MESH_FILTER)
+            if path:
+                self.open_mesh(path)
+
+        def _ask_load_lights(self):
+            path, _ = QtWidgets.QFileDialog.getOpenFileName(self, "Load lights", "", LIGHTS_FILTER)
+            if path:
+                self.load_lights(path)
+
+        def _ask_save_lights(self):
+            path, _ = QtWidgets.QFileDialog.getSaveFileName(self, "Save lights", "lights.json", LIGHTS_FILTER)
+            if path:
+                self.save_lights(path)
+
+        def _ask_screenshot(self):
+            path, _ = QtWidgets.QFileDialog.getSaveFileName(self, "Export screenshot", "crayon.png", IMAGE_FILTER)
+            if path:
+                self.save_screenshot(path, window=False)
+
+        # -- lifecycle ---------------------------------------------------------------
+        def closeEvent(self, event):  # noqa: N802 (Qt API)
+            """Closing ends the session: the plotter is closed and the window deleted.
+
+            The deletion is Qt's (``deleteLater``), not Python's garbage collector: a
+            collector-driven destruction of a pyvistaqt widget calls into Python slots the
+            collector has already cleared and crashes.
+            """
+            if self._busy:
+                event.ignore()
+                return
+            self.crayon.remove_listener(self._on_crayon)
+            self.plotter.close()
+            super().closeEvent(event)
+            self.deleteLater()
+
+
+def _has_display() -> bool:
+    if os.environ.get("QT_QPA_PLATFORM", "").split(":")[0] not in ("", "xcb", "wayland"):
+        return True
+    if sys.platform.startswith("linux"):
+        return bool(os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
+    return True
+
+
+def run_viewer(mesh_path=None, argv=None) -> int:
+    """Open the crayon viewer and run the Qt event loop until the window closes.
+
+    Parameters
+    ----------
+    mesh_path : str | pathlib.Path, optional
+        Mesh to open; ``None`` opens the embedded frog skeleton.
+    argv : list of str, optional
+        Arguments for ``QApplication`` (default: the program name only).
+
+    Returns
+    -------
+    int
+        Exit status: 0 after a normal close, 1 when no display or Qt is available, 2 when
+        ``mesh_path`` is not a usable mesh.
+    """
+    try:
+        _require_qt()
+    except ImportError as exc:
+        print(f"crayon-vtk view: {exc}", file=sys.stderr)
+        return 1
+    if not _has_display():
+        print("crayon-vtk view: no display (DISPLAY is not set); run it on a desktop or under "
+              "xvfb-run", file=sys.stderr)
+        return 1
+    mesh = None
+    if mesh_path is not None:
+        from .mesh import PreparedMesh
+
+        try:
+            mesh = PreparedMesh(mesh_path)
+        except CrayonError as exc:
+            print(f"crayon-vtk view: {exc}", file=sys.stderr)
+            return 2
+    app = QtWidgets.QApplication.instance() or QtWidgets.QApplication(list(argv or sys.argv[:1]))
+    viewer = CrayonViewer(mesh)
+    if mesh_path is not None:
+        viewer.mesh_name = Path(mesh_path).name
+        viewer._set_title()
+    viewer.resize(1100, 750)
+    viewer.show()
+    status = int(app.exec())
+    # the window deleted itself on close; run that deletion now, while Python holds it
+    QtCore.QCoreApplication.sendPostedEvents(None, QtCore.QEvent.Type.DeferredDelete)
+    return status

@@ -1,0 +1,237 @@
+"""The Qt viewer under Xvfb: real widgets, synthetic QTest mouse input, rendered pixels."""
+
+from __future__ import annotations
+
+import gc
+import shutil
+
+import numpy as np
+import pytest
+
+pytest.importorskip("pyvistaqt")
+pytest.importorskip("pytestqt")
+
+from qtpy import QtCore  # noqa: E402
+from qtpy.QtTest import QTest  # noqa: E402
+
+import crayon_vtk as cv  # noqa: E402
+from crayon_vtk.pixel_probe import read_vertex_pixels  # noqa: E402
+from crayon_vtk.render import world_to_display  # noqa: E402
+
+from .conftest import ROOT, mesh_path  # noqa: E402
+
+pytestmark = [pytest.mark.qt, pytest.mark.gl, pytest.mark.usefixtures("xvfb_display")]
+
+DEPTH_TOL = 1e-3  # see test_plotter_component.py
+MIN_DELTA = 5 / 255
+LEFT = QtCore.Qt.MouseButton.LeftButton
+NOMOD = QtCore.Qt.KeyboardModifier.NoModifier
+
+
+@pytest.fixture
+def viewer(xvfb_display, qtbot):
+    from crayon_vtk.viewer import CrayonViewer
+
+    win = CrayonViewer(mesh_path("pelvis_left_vhf.ply"), designer_options={"backend": "numpy"},
+                       modal_dialogs=False)
+    win.resize(900, 500)
+    win.show()
+    qtbot.waitExposed(win)
+    # half-intensity start so both pens have room on the 8-bit screen (undoable like any change)
+    win.crayon.set_lights([win.designer.default_light().replace(intensity=0.55)])
+    win.plotter.render()
+    QtCore.QCoreApplication.processEvents()
+    yield win
+    _close(win)
+
+
+def _close(win):
+    """Close the viewer and let Qt delete it now (not qtbot, not the garbage collector)."""
+    win.close()
+    QtCore.QCoreApplication.sendPostedEvents(None, QtCore.QEvent.Type.DeferredDelete)
+
+
+def _probe(win):
+    p, pm = win.plotter, win.designer.prepared
+    return read_vertex_pixels(p, pm.points, pm.normals, p.camera.position, pm.faces, depth_tolerance=DEPTH_TOL)
+
+
+def _qt_stroke(win, probe, length=70, n=8):
+    """Widget (Qt, y-down) points of a horizontal drag over the middle of the visible model."""
+    p = win.plotter
+    disp = world_to_display(win.designer.prepared.points, p.renderer, p.window_size)[:, :2]
+    ok = probe.interior & (probe.value > 0.15) & (probe.value < 0.85)
+    centre = np.median(disp[ok], axis=0)
+    x0, y0 = disp[ok][np.argmin(np.linalg.norm(disp[ok] - centre, axis=1))]
+    h = p.height()
+    return [QtCore.QPoint(int(x), int(h - 1 - y0)) for x in np.linspace(x0 - length / 2, x0 + length / 2, n)]
+
+
+def _drag(widget, points):
+    QTest.mousePress(widget, LEFT, NOMOD, points[0])
+    for pt in points[1:]:
+        QTest.mouseMove(widget, pt)
+    QTest.mouseRelease(widget, LEFT, NOMOD, points[-1])
+
+
+def _paint_and_solve(win, pen):
+    before = _probe(win)
+    lights0 = win.designer.lights
+    win.actions[pen].trigger()
+    assert win.crayon.pen == pen
+    _drag(win.plotter, _qt_stroke(win, before))
+    strokes = win.designer.pending_strokes
+    assert len(strokes) == 1 and strokes[0].pen == pen
+    assert win.actions["solve"].isEnabled()
+    win.actions["solve"].trigger()
+    assert win.designer.pending_strokes == []
+    after = _probe(win)
+    ids = strokes[0].ids
+    keep = before.interior[ids] & after.interior[ids]
+    delta = after.value[ids][keep] - before.value[ids][keep]
+    return lights0, delta
+
+
+def test_bright_pen_drag_and_solve_brighten_the_render(viewer, artifacts_dir):
+    lights0, delta = _paint_and_solve(viewer, "bright")
+    print(f"viewer bright: mean change {delta.mean() * 255:+.1f}/255 over {len(delta)} vertices")
+    assert viewer.designer.lights != lights0
+    assert len(delta) > 50 and delta.mean() > MIN_DELTA
+    # the status bar went through the solver's stages, the dock shows the new rig
+    stages = [s for s, _ in viewer.progress.stages_seen]
+    assert stages[0] == "solving" and stages[-1] == "done"
+    assert len(viewer.lights_panel.dof_boxes) == len(viewer.designer.lights)
+    assert len(viewer.crayon.light_glyphs) == len(viewer.designer.lights)
+    shot = viewer.save_screenshot(artifacts_dir / "viewer_after_solve.png")
+    assert shot.stat().st_size > 10_000
+    docs = ROOT / "docs" / "viewer.png"  # the README's picture: made once, then committed
+    if not docs.exists():
+        docs.parent.mkdir(exist_ok=True)
+        shutil.copyfile(shot, docs)
+
+
+def test_dark_pen_drag_and_solve_darken_the_render(viewer):
+    lights0, delta = _paint_and_solve(viewer, "dark")
+    print(f"viewer dark: mean change {delta.mean() * 255:+.1f}/255 over {len(delta)} vertices")
+    assert viewer.designer.lights != lights0
+    assert len(delta) > 50 and delta.mean() < -MIN_DELTA
+
+
+def test_undo_restores_previous_lights_and_redo_reapplies(viewer):
+    lights0, _ = _paint_and_solve(viewer, "bright")
+    solved = viewer.designer.lights
+    assert viewer.actions["undo"].isEnabled()
+    viewer.actions["undo"].trigger()
+    assert viewer.designer.lights == lights0
+    assert [cv.Spotlight.from_vtk(light) for light in viewer.plotter.renderer.lights] == lights0
+    assert len(viewer.lights_panel.dof_boxes) == len(lights0)
+    viewer.actions["redo"].trigger()
+    assert viewer.designer.lights == solved
+
+
+def test_rotate_without_pen_moves_camera_and_makes_no_stroke(viewer):
+    viewer.actions["rotate"].trigger()
+    assert viewer.crayon.pen is None
+    pos0 = np.array(viewer.plotter.camera.position)
+    pts = [QtCore.QPoint(200 + 12 * k, 200 + 3 * k) for k in range(8)]
+    _drag(viewer.plotter, pts)
+    moved = np.linalg.norm(np.array(viewer.plotter.camera.position) - pos0)
+    assert moved > 0.01 * viewer.designer.prepared.diagonal
+    assert viewer.designer.pending_strokes == []
+    assert not viewer.actions["solve"].isEnabled()
+
+
+def test_pen_keys_in_the_view_update_the_toolbar(viewer, qtbot):
+    viewer.plotter.setFocus()
+    QTest.keyClick(viewer.plotter, QtCore.Qt.Key.Key_D)
+    assert viewer.crayon.pen == "dark" and viewer.actions["dark"].isChecked()
+    QTest.keyClick(viewer.plotter, QtCore.Qt.Key.Key_BracketRight)
+    assert viewer.brush.value() == int(round(viewer.crayon.radius_px)) > 10
+    QTest.keyClick(viewer.plotter, QtCore.Qt.Key.Key_N)
+    assert viewer.crayon.pen is None and viewer.actions["rotate"].isChecked()
+    viewer.brush.setValue(17)
+    assert viewer.crayon.radius_px == 17
+
+
+def test_dof_check_boxes_reach_the_designer(viewer):
+    boxes = viewer.lights_panel.dof_boxes[0]
+    assert set(boxes) == {"position", "direction", "intensity", "cone"}
+    boxes["position"].setChecked(False)
+    assert viewer.designer.dofs(0) == {"position": False, "direction": True, "intensity": True, "cone": True}
+    boxes["position"].setChecked(True)
+    assert viewer.designer.dofs(0)["position"] is True
+
+
+def test_opening_a_non_mesh_shows_error_and_keeps_session(viewer, tmp_path):
+    designer, lights = viewer.designer, viewer.designer.lights
+    bad = tmp_path / "notes.txt"
+    bad.write_text("this is not a mesh\n")
+    assert viewer.open_mesh(bad) is False
+    assert viewer.error_box is not None and viewer.error_box.isVisible()
+    assert "notes.txt" in viewer.error_box.text() and viewer.last_error == viewer.error_box.text()
+    assert viewer.designer is designer and viewer.designer.lights == lights
+    assert viewer.crayon.actor in viewer.plotter.renderer.actors.values()
+    viewer.error_box.close()
+
+
+def test_lights_round_trip_through_json(viewer, tmp_path):
+    path = tmp_path / "rig.json"
+    assert viewer.save_lights(path)
+    saved = viewer.designer.lights
+    viewer.crayon.set_lights([viewer.designer.default_light()])
+    assert viewer.designer.lights != saved
+    assert viewer.load_lights(path)
+    assert viewer.designer.lights == saved
+    bad = tmp_path / "bad.json"
+    bad.write_text("{not json")
+    assert viewer.load_lights(bad) is False and "bad.json" in viewer.last_error
+    viewer.error_box.close()
+
+
+def test_default_mesh_is_the_embedded_frog(xvfb_display, qtbot):
+    from crayon_vtk.viewer import CrayonViewer
+
+    win = CrayonViewer(designer_options={"backend": "numpy"}, modal_dialogs=False)
+    try:
+        assert "frog" in win.mesh_name and win.designer.mesh.n_points > 5_000
+        assert len(win.crayon.light_glyphs) == len(win.designer.lights) == 1
+    finally:
+        _close(win)
+
+
+def test_run_viewer_runs_the_event_loop_and_rejects_non_meshes(xvfb_display, qtbot, tmp_path, capsys):
+    from qtpy import QtWidgets
+
+    from crayon_vtk.viewer import CrayonViewer, run_viewer
+
+    bad = tmp_path / "notes.txt"
+    bad.write_text("not a mesh")
+    assert run_viewer(bad) == 2
+    assert "notes.txt" in capsys.readouterr().err
+
+    def close_viewers():
+        for w in QtWidgets.QApplication.topLevelWidgets():
+            if isinstance(w, CrayonViewer) and w.isVisible():
+                assert w.mesh_name == "pelvis_left_vhf.ply"
+                w.close()
+
+    QtCore.QTimer.singleShot(0, close_viewers)
+    assert run_viewer(mesh_path("pelvis_left_vhf.ply")) == 0
+
+
+def test_run_viewer_without_display_says_so(monkeypatch, capsys):
+    from crayon_vtk.viewer import run_viewer
+
+    monkeypatch.delenv("DISPLAY", raising=False)
+    monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
+    monkeypatch.setenv("QT_QPA_PLATFORM", "xcb")
+    assert run_viewer() == 1
+    assert "no display" in capsys.readouterr().err
+
+
+@pytest.fixture(autouse=True)
+def _collect_garbage_after_each_test():
+    """Run the garbage collector now, so a Qt/VTK object it would destroy badly fails here
+    and not at a random later point (possibly in another module's test)."""
+    yield
+    gc.collect()
