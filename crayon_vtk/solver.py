@@ -39,15 +39,15 @@ class SolveOptions:
         0.038 instead of 0.076). ``("position", "intensity")`` is the paper's stage 1.
     retain_tolerance : float
         Success also needs the mean |c - t| over V_other to stay below this: the rest of
-        the model keeps its look. Moving existing lights (stage 1) is only kept when it
-        does, or when nothing better is found.
+        the model keeps its look. Moving existing lights (stage 1) is kept outright only
+        within half of it; otherwise it competes with new lights as a candidate.
     """
 
     method: str = "fast"
     threshold: float = 0.2
     compliance_floor: float = 0.8
     compliance_margin: float = 0.25
-    retain_tolerance: float = 0.03
+    retain_tolerance: float = 0.08
     max_new_lights: int = 5
     hot_spot_k: float = 0.4
     n_bins: int = 400
@@ -257,9 +257,9 @@ def staged_solve(lights, user_dofs, frame, backend, make_sphere, options: SolveO
         return float(objective_for(rig_, [set()] * len(rig_)).terms(np.zeros(0))[1] / retain_weight)
 
     def judge(rig_, f_):
-        """The stopping test: f below T_f and every pen's strokes met."""
+        """The stopping test: f below T_f, every pen's strokes met, the rest kept."""
         comp_, ok_ = compliance(rig_)
-        return comp_, f_ < options.threshold and ok_
+        return comp_, f_ < options.threshold and ok_ and retain_error(rig_) <= options.retain_tolerance
 
     def preference(candidate):
         """Order candidate rigs: success first; then the rest of the model kept; then f."""
@@ -311,7 +311,10 @@ def staged_solve(lights, user_dofs, frame, backend, make_sphere, options: SolveO
         kinds = [enabled_kinds(d, set(options.stage1_dofs)) for d in dofs]
         trial, f_new = run_stage("move existing lights", rig, kinds, f)
         if f_new < f:
-            if retain_error(trial) <= options.retain_tolerance:
+            # Moving the existing lights relights everything: keep it outright only when the
+            # rest changes by at most half the tolerance; otherwise new lights are tried
+            # first and the moved rig competes with them as a candidate.
+            if retain_error(trial) <= options.retain_tolerance / 2:
                 rig, f = trial, f_new
                 stages[-1].accepted = True
                 history.append(f)
@@ -345,7 +348,8 @@ def staged_solve(lights, user_dofs, frame, backend, make_sphere, options: SolveO
             history.append(f)
     comp, success = judge(rig, f)
     if f < options.threshold and not success:
-        warnings.append("f fell below the threshold but some strokes are not met (see compliance)")
+        warnings.append(f"f fell below the threshold but some strokes are not met (see compliance) or the rest "
+                        f"of the model changed (retain error {retain_error(rig):.3f} > {options.retain_tolerance})")
     elif not success:
         warnings.append(f"threshold not reached: f = {f:.4f} (T_f = {options.threshold})")
     report("done", 1.0)

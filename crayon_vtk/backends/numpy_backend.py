@@ -8,6 +8,16 @@ from ..shading import LightArrays, LightGradient, shade
 from .base import ObjectiveBackend
 
 
+def seen(c, targets):
+    """The intensity the data terms compare with the target.
+
+    VTK clamps at 1, so above a saturated target (t = 1) any c >= 1 looks right: there c is
+    clamped. Below an unsaturated target it is not: an over-exposed vertex then still shows
+    its distance (and a gradient) instead of a flat ``|1 - t|`` that hides it from the solver.
+    """
+    return np.where(targets >= 1.0, np.minimum(c, 1.0), c)
+
+
 class NumpyBackend(ObjectiveBackend):
     """Evaluates the data terms with :func:`crayon_vtk.shading.shade`.
 
@@ -32,7 +42,7 @@ class NumpyBackend(ObjectiveBackend):
     def data_terms(self, lights: LightArrays, softness: float = 0.0) -> np.ndarray:
         self.evaluations += 1
         p = self.problem
-        residual = np.abs(np.minimum(self._shade(lights, softness), 1.0) - p.targets) * p.weights
+        residual = np.abs(seen(self._shade(lights, softness), p.targets) - p.targets) * p.weights
         return np.bincount(p.groups, residual, minlength=2)
 
     def data_terms_and_grad(self, lights: LightArrays, softness: float, abs_eps: float):
@@ -51,7 +61,7 @@ class NumpyBackend(ObjectiveBackend):
         sums = np.zeros(2)
 
         def dvalue_dc(c):
-            clipped = c < 1.0
+            clipped = (c < 1.0) | (p.targets < 1.0)
             r = np.where(clipped, c, 1.0) - p.targets
             if abs_eps > 0:
                 root = np.sqrt(r * r + abs_eps * abs_eps)
