@@ -3,7 +3,7 @@
 //CRAYON::Defines
 
 // One texel per vertex: the intensity of crayon_vtk.shading.shade() for lights
-// [0, u_m) and, unless OUTPUT_INTENSITY, the data terms w |min(c, 1) - t| in R (group 0,
+// [0, u_m) and, unless OUTPUT_INTENSITY, the data terms w |seen(c, t) - t| in R (group 0,
 // hit vertices) or G (group 1, V_other). SPECULAR, CONE and ATTENUATION are defined only
 // when the scene has those terms, so absent terms cost nothing.
 // The host defines MAX_LIGHTS; HAS_BASE adds the intensity of earlier light chunks.
@@ -106,7 +106,10 @@ void main()
 #ifdef OUTPUT_INTENSITY
   gl_FragData[0] = vec4(c, 0.0, 0.0, 0.0);
 #else
-  float r = nw.w * abs(min(c, 1.0) - pt.w);
+  // numpy_backend.seen(): VTK clamps at 1, so c is clamped only against a saturated target;
+  // below an unsaturated one an over-exposed vertex keeps showing its distance.
+  float seen = pt.w >= 1.0 ? min(c, 1.0) : c;
+  float r = nw.w * abs(seen - pt.w);
   bool hit = texelFetch(u_extra, ij, 0).w < 0.5;
   gl_FragData[0] = hit ? vec4(r, 0.0, 0.0, 0.0) : vec4(0.0, r, 0.0, 0.0);
 #endif

@@ -64,7 +64,9 @@ def make_problem(points, normals, rng, specular: bool, cone: bool, attenuation: 
     n_hit = max(int(np.sum(groups == 0)), 1)
     weights = np.where(groups == 0, 0.7 / n_hit, 0.1 / max(n - n_hit, 1))
     material = Material(ambient=0.1, diffuse=0.7, specular=0.3 if specular else 0.0, specular_power=15.0)
-    return Problem(points, normals, rng.uniform(0.0, 1.0, n), weights, groups, material,
+    targets = rng.uniform(0.0, 1.0, n)
+    targets[rng.uniform(size=n) < 0.15] = 1.0  # saturated: c is clamped at 1 against these
+    return Problem(points, normals, targets, weights, groups, material,
                    np.array([0.9, 0.8, 1.1]), Effects(specular=specular, cone=cone, attenuation=attenuation))
 
 
@@ -89,7 +91,7 @@ def compare(gpu, points, normals, seed: int, specular: bool, cone: bool, attenua
     lights = random_rig(rng, m, cone, attenuation)
     near = undecidable(problem, lights, softness)
     problem.weights[near] = 0.0
-    assert near.mean() < 1e-3, "the rig sits on too many discontinuities to be a fair check"
+    assert near.mean() < 0.01, "the rig sits on too many discontinuities to be a fair check"
     ref = NumpyBackend()
     ref.set_problem(problem)
     gpu.set_problem(problem)

@@ -2,7 +2,8 @@
 
 Each sample vertex is one texel of a square power-of-two float texture. One fragment pass
 (``glsl/shade_fs.glsl``) evaluates :func:`crayon_vtk.shading.shade` per texel and writes
-``w |min(c, 1) - t|`` into R for hit vertices and G for the V_other sample; a 2x2 sum pass
+``w |seen(c, t) - t|`` (as :func:`~crayon_vtk.backends.numpy_backend.seen`: c clamped at 1
+against a saturated target t = 1) into R for hit vertices and G for the V_other sample; a 2x2 sum pass
 (``glsl/reduce_fs.glsl``) then halves the texture ``log2(side)`` (= log4 of the texel count)
 times, and only the final 1x1 texel is read back. Padding texels write 0.
 
@@ -346,7 +347,7 @@ class GpuBackend(ObjectiveBackend):
 
     # -- evaluation ------------------------------------------------------------------------
     def data_terms(self, lights: LightArrays, softness: float = 0.0) -> np.ndarray:
-        """(2,) float: ``sum w |min(c, 1) - t|`` over group 0 (hit) and group 1 (other)."""
+        """(2,) float: ``sum w |seen(c, t) - t|`` over group 0 (hit) and group 1 (other)."""
         self.evaluations += 1
         if self._require_problem().n == 0:
             return np.zeros(2)
