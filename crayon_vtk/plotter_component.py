@@ -171,7 +171,7 @@ class StrokeMarks:
         if self._trail_actor is None:
             return
         pts = np.asarray(self._trail_points)
-        cuts = sorted(set(b for b in self._trail_breaks if 0 < b < len(pts)))
+        cuts = sorted({b for b in self._trail_breaks if 0 < b < len(pts)})
         runs = np.split(np.arange(len(pts)), cuts)
         lines = []
         for run in runs:

@@ -46,7 +46,7 @@ def _require_qt() -> None:
         ) from _QT_ERROR
 
 
-def _swatch(rgb) -> "QtGui.QIcon":
+def _swatch(rgb) -> QtGui.QIcon:
     """A square icon of one colour (the pens' crayons)."""
     pix = QtGui.QPixmap(16, 16)
     pix.fill(QtGui.QColor.fromRgbF(*rgb))
@@ -122,7 +122,7 @@ if _QT_ERROR is None:
         def _changed(self, index: int) -> None:
             self._on_dofs(index, {name: box.isChecked() for name, box in self.dof_boxes[index].items()})
 
-        def eventFilter(self, obj, event):  # noqa: N802 (Qt API)
+        def eventFilter(self, obj, event):
             kind = event.type()
             if kind == QtCore.QEvent.Type.Enter:
                 self._on_highlight(obj.property("light_index"))
@@ -155,7 +155,7 @@ if _QT_ERROR is None:
         def __call__(self, stage: str, fraction: float) -> None:
             self.stages_seen.append((stage, float(fraction)))
             self.stage.setText(stage)
-            self.bar.setValue(int(round(100 * min(max(fraction, 0.0), 1.0))))
+            self.bar.setValue(round(100 * min(max(fraction, 0.0), 1.0)))
             QtWidgets.QApplication.processEvents()
 
         def stop(self) -> None:
@@ -177,6 +177,17 @@ if _QT_ERROR is None:
         modal_dialogs : bool
             Error dialogs block (``exec``) when True; when False (tests, scripts) they are shown
             without blocking and kept in :attr:`error_box`.
+
+        Examples
+        --------
+        Needs a display (or Xvfb), so it is not run as a doctest:
+
+        >>> from qtpy import QtWidgets  # doctest: +SKIP
+        >>> from crayon_vtk.viewer import CrayonViewer  # doctest: +SKIP
+        >>> app = QtWidgets.QApplication([])  # doctest: +SKIP
+        >>> win = CrayonViewer("pelvis.ply", designer_options={"backend": "numpy"})  # doctest: +SKIP
+        >>> win.set_pen("bright")  # doctest: +SKIP
+        >>> win.show(); app.exec()  # doctest: +SKIP
 
         Attributes
         ----------
@@ -280,7 +291,7 @@ if _QT_ERROR is None:
             self.brush = QtWidgets.QSpinBox()
             self.brush.setRange(1, 200)
             self.brush.setSuffix(" px")
-            self.brush.setValue(int(round(self.crayon.radius_px)))
+            self.brush.setValue(round(self.crayon.radius_px))
             self.brush.setToolTip("Brush radius in pixels ([ and ] in the view)")
             self.brush.valueChanged.connect(self._brush_changed)
             bar.addWidget(self.brush)
@@ -323,9 +334,9 @@ if _QT_ERROR is None:
             c = self.crayon
             if event == "pen":
                 self.actions[c.pen or "rotate"].setChecked(True)
-                if self.brush.value() != int(round(c.radius_px)):
+                if self.brush.value() != round(c.radius_px):
                     self.brush.blockSignals(True)
-                    self.brush.setValue(int(round(c.radius_px)))
+                    self.brush.setValue(round(c.radius_px))
                     self.brush.blockSignals(False)
             if event in ("designer", "lights"):
                 d = c.designer
@@ -503,7 +514,7 @@ if _QT_ERROR is None:
                 self.save_screenshot(path, window=False)
 
         # -- lifecycle ---------------------------------------------------------------
-        def closeEvent(self, event):  # noqa: N802 (Qt API)
+        def closeEvent(self, event):
             """Closing ends the session: the plotter is closed and the window deleted.
 
             The deletion is Qt's (``deleteLater``), not Python's garbage collector: a
@@ -542,6 +553,12 @@ def run_viewer(mesh_path=None, argv=None) -> int:
     int
         Exit status: 0 after a normal close, 1 when no display or Qt is available, 2 when
         ``mesh_path`` is not a usable mesh.
+
+    Examples
+    --------
+    >>> from crayon_vtk.viewer import run_viewer
+    >>> run_viewer("skull.ply")  # doctest: +SKIP
+    0
     """
     try:
         _require_qt()

@@ -60,4 +60,4 @@ def rng():
     return np.random.default_rng(1234)
 
 
-from tests.xvfb import xvfb_display  # noqa: E402,F401  (session X display for the Qt viewer tests)
+from tests.xvfb import xvfb_display  # noqa: F401  (session X display for the Qt viewer tests)

@@ -17,7 +17,7 @@ import pyvista as pv
 
 import crayon_vtk as cv
 from crayon_vtk.pixel_probe import read_vertex_pixels
-from crayon_vtk.plotter_component import CrayonComponent, MARK_OFFSET
+from crayon_vtk.plotter_component import MARK_OFFSET, CrayonComponent
 from crayon_vtk.render import world_to_display
 
 from .conftest import mesh_path
@@ -93,7 +93,7 @@ def test_entry_point_attaches_without_import():
         "print(type(c).__module__, type(c).__name__, p.crayon is c)\n"
         "p.close()\n"
     )
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120,
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120, check=False,
                          env={**os.environ, "PYTHONWARNINGS": "ignore"})
     assert out.returncode == 0, out.stderr[-2000:]
     assert out.stdout.split() == ["crayon_vtk.plotter_component", "CrayonComponent", "True"]

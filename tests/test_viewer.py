@@ -11,14 +11,14 @@ import pytest
 pytest.importorskip("pyvistaqt")
 pytest.importorskip("pytestqt")
 
-from qtpy import QtCore  # noqa: E402
-from qtpy.QtTest import QTest  # noqa: E402
+from qtpy import QtCore
+from qtpy.QtTest import QTest
 
-import crayon_vtk as cv  # noqa: E402
-from crayon_vtk.pixel_probe import read_vertex_pixels  # noqa: E402
-from crayon_vtk.render import world_to_display  # noqa: E402
+import crayon_vtk as cv
+from crayon_vtk.pixel_probe import read_vertex_pixels
+from crayon_vtk.render import world_to_display
 
-from .conftest import ROOT, mesh_path  # noqa: E402
+from .conftest import ROOT, mesh_path
 
 pytestmark = [pytest.mark.qt, pytest.mark.gl, pytest.mark.usefixtures("xvfb_display")]
 
@@ -127,6 +127,10 @@ def test_undo_restores_previous_lights_and_redo_reapplies(viewer):
     assert len(viewer.lights_panel.dof_boxes) == len(lights0)
     viewer.actions["redo"].trigger()
     assert viewer.designer.lights == solved
+    viewer.actions["repeat"].trigger()  # the same strokes again, from the solved lights
+    assert viewer.designer.lights != solved and viewer.designer.can_undo
+    viewer.actions["undo"].trigger()
+    assert viewer.designer.lights == solved
 
 
 def test_rotate_without_pen_moves_camera_and_makes_no_stroke(viewer):
@@ -146,7 +150,7 @@ def test_pen_keys_in_the_view_update_the_toolbar(viewer, qtbot):
     QTest.keyClick(viewer.plotter, QtCore.Qt.Key.Key_D)
     assert viewer.crayon.pen == "dark" and viewer.actions["dark"].isChecked()
     QTest.keyClick(viewer.plotter, QtCore.Qt.Key.Key_BracketRight)
-    assert viewer.brush.value() == int(round(viewer.crayon.radius_px)) > 10
+    assert viewer.brush.value() == round(viewer.crayon.radius_px) > 10
     QTest.keyClick(viewer.plotter, QtCore.Qt.Key.Key_N)
     assert viewer.crayon.pen is None and viewer.actions["rotate"].isChecked()
     viewer.brush.setValue(17)

@@ -10,11 +10,9 @@ fixture (before ``qtbot``/``qapp``, so the QApplication is created on that displ
 
 from __future__ import annotations
 
-import ctypes
 import os
 import select
 import shutil
-import signal
 import subprocess
 import sys
 
@@ -30,18 +28,18 @@ def _unavailable(reason: str):
     pytest.skip(reason)
 
 
-def _die_with_parent() -> None:  # runs in the child between fork and exec
-    if sys.platform.startswith("linux"):
-        ctypes.CDLL(None).prctl(1, signal.SIGTERM)  # PR_SET_PDEATHSIG
+def _die_with_parent(command: list[str]) -> list[str]:
+    """``command`` run so that the kernel stops it when this process exits (Linux PDEATHSIG)."""
+    setpriv = shutil.which("setpriv")  # util-linux
+    return [setpriv, "--pdeathsig", "TERM", *command] if setpriv else command
 
 
 def _start_xvfb(exe: str) -> tuple[subprocess.Popen, str]:
     """Start Xvfb on a free display chosen by the server itself (``-displayfd``)."""
     read_fd, write_fd = os.pipe()
     proc = subprocess.Popen(
-        [exe, "-displayfd", str(write_fd), "-screen", "0", SCREEN, "-nolisten", "tcp", "-noreset"],
+        _die_with_parent([exe, "-displayfd", str(write_fd), "-screen", "0", SCREEN, "-nolisten", "tcp", "-noreset"]),
         pass_fds=(write_fd,), stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
-        preexec_fn=_die_with_parent,
     )
     os.close(write_fd)
     number = b""
