@@ -124,6 +124,7 @@ class LightDesigner:
         self._cursor = 0
         self._past_hits = np.zeros(0, int)  # vertices earlier inputs painted: their result is kept
         self._backend_obj = None
+        self._backend_size = 0
         self.last_result: SolveResult | None = None
 
     # -- state ---------------------------------------------------------------------------
@@ -394,7 +395,11 @@ class LightDesigner:
         return report, ok
 
     def _backend(self, n_vertices: int):
-        if self._backend_obj is None or (self.backend == "auto" and self._backend_obj.name == "numpy"):
+        # "auto" decides again when the problem outgrows the numpy choice made for a smaller one
+        grown = self.backend == "auto" and self._backend_obj is not None and self._backend_obj.name == "numpy" \
+            and n_vertices > self._backend_size
+        if self._backend_obj is None or grown:
+            self._backend_size = n_vertices
             if self.backend == "numpy":
                 from .backends.numpy_backend import NumpyBackend
 

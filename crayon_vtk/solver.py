@@ -200,8 +200,11 @@ def minimize_stage(objective: Objective, options: SolveOptions, progress=None):
             def fun(z, s=softness):
                 return objective(z, s)
             jac = None
-        res = optimize.minimize(fun, x, jac=jac, method="L-BFGS-B", bounds=bounds,
-                                options={"maxiter": options.max_iter, "ftol": options.tol, "gtol": 1e-7})
+        lbfgs = {"maxiter": options.max_iter, "ftol": options.tol, "gtol": 1e-7}
+        if not has_grad:
+            # scipy's default 1e-8 step changes a float32 objective by less than it resolves
+            lbfgs["eps"] = getattr(objective.backend, "finite_difference_step", 1e-4)
+        res = optimize.minimize(fun, x, jac=jac, method="L-BFGS-B", bounds=bounds, options=lbfgs)
         x = np.clip(res.x, [b[0] for b in bounds], [b[1] for b in bounds])
         consider(x, objective(x))
     return best[0], best[1]

@@ -3,7 +3,9 @@
 A backend holds one *problem* (sample vertices, targets, weights) and evaluates the data
 terms of the paper's objective (section 4.2) for many candidate rigs::
 
-    sums[g] = sum over sample vertices i in group g of  w_i * |min(c_i, 1) - t_i|
+    sums[g] = sum over sample vertices i in group g of  w_i * |seen(c_i, t_i) - t_i|
+
+where ``seen`` clamps c at 1 only against a saturated target (``numpy_backend.seen``),
 
 with group 0 = hit vertices V_h (f_change) and group 1 = V_other (f_retain); the weights
 already hold 0.7 / |V_h| and 0.1 / |V_other|. ``c_i`` is the intensity of
@@ -66,7 +68,7 @@ class ObjectiveBackend:
         self.problem = problem
 
     def data_terms(self, lights: LightArrays, softness: float = 0.0) -> np.ndarray:
-        """(2,) float: weighted |min(c,1) - t| summed over hit and other vertices."""
+        """(2,) float: weighted |seen(c, t) - t| summed over hit and other vertices."""
         raise NotImplementedError
 
     def intensities(self, lights: LightArrays, softness: float = 0.0) -> np.ndarray:

@@ -1,0 +1,39 @@
+"""A whole solve on the GPU pass lands where the numpy solve does."""
+
+import numpy as np
+import pytest
+
+import crayon_vtk as cv
+from crayon_vtk.errors import BackendUnavailableError
+
+
+@pytest.mark.gl
+def test_gpu_solve_matches_numpy_solve(real_mesh):
+    pm = cv.PreparedMesh(real_mesh("pelvis_left_vhf.ply"))
+    results = {}
+    for backend in ("numpy", "gpu"):
+        d = cv.LightDesigner(pm, backend=backend, seed=2)
+        c = d.intensities()
+        facing = pm.normals @ (d.eye - pm.center) > 0
+        v = int(np.argmin(np.where(facing, c, np.inf)))
+        d.paint(np.flatnonzero(np.linalg.norm(pm.points - pm.points[v], axis=1) < 0.05 * pm.diagonal), "bright")
+        try:
+            res = d.solve()
+        except BackendUnavailableError as exc:  # pragma: no cover - no GL at all
+            pytest.skip(f"no GL context: {exc}")
+        assert res.backend == backend
+        results[backend] = (res, d.intensities(), d.lights)
+        d.close()
+    (rn, cn, ln), (rg, cg, lg) = results["numpy"], results["gpu"]
+    assert rg.success and rn.success
+    assert abs(rg.objective - rn.objective) < 0.1 * rn.objective + 1e-3
+    assert len(lg) == len(ln)
+    # Same lights to tolerance: positions within 2% of the diagonal. Direction, cone and
+    # intensity of a new light trade off along a flat valley of f (seen: 15 degrees of aim
+    # and 0.2 of intensity apart at f equal to 0.2%), so the lighting they make is compared.
+    for a, b in zip(ln, lg):
+        assert np.linalg.norm(np.subtract(a.position, b.position)) < 0.02 * pm.diagonal
+    hits = d.pending_strokes or None  # consumed by the solve; compare the whole mesh instead
+    assert hits is None
+    assert np.mean(np.abs(np.clip(cn, 0, 1) - np.clip(cg, 0, 1))) < 0.02
+    assert np.percentile(np.abs(np.clip(cn, 0, 1) - np.clip(cg, 0, 1)), 95) < 0.1
