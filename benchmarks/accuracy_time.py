@@ -1,0 +1,436 @@
+"""What accuracy costs in time: a one-knob-at-a-time sweep of the solver against hidden rigs.
+
+Run ``python -m benchmarks.accuracy_time`` (full sweep, 10-25 minutes on 2 cores) or
+``python -m benchmarks.accuracy_time --quick`` (CI: a few scenarios on two small meshes,
+fast vs paper vs baseline, checks the quality floors and exits non-zero if one is broken).
+
+The full run writes ``benchmarks/results/accuracy_time.md``, ``quality_vs_time.png`` and
+``time_vs_mesh_size.png``. Scenarios and metrics are those of :mod:`benchmarks.harness`.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import os
+import platform
+import statistics
+import subprocess
+import sys
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from . import harness
+
+RESULTS = Path(__file__).resolve().parent / "results"
+
+#: Mesh of the knob sweep (29.8k triangles, genus 1, a medical model like the paper's).
+SWEEP_MESH = "pelvis_left_vhf.ply"
+#: Meshes of the method x mesh-size scaling, 5k to 304k triangles.
+SCALING_MESHES = ["sacrum_5k", "sacrum_vhf.ply", "pelvis_left_vhf.ply", "stanford_bunny.ply",
+                  "stanford_armadillo.ply", "mount_st_helens_dem.ply"]
+SWEEP_SEEDS = 10
+SCALING_SEEDS = 6
+
+#: One knob at a time from the defaults (fast method, numpy backend, SolveOptions defaults).
+KNOBS = {
+    "n_other": [250, 500, 1000, 4000, 8000],
+    "n_bins": [50, 100, 200, 800, 1600],
+    "visibility": ["off", "rays"],
+    "tol": [1e-4, 3e-5, 3e-7],
+    "max_iter": [10, 20, 30, 120],
+}
+
+#: Quick mode (CI): meshes and seeds; every case is solved by fast, paper and the baseline.
+QUICK_MESHES = ["sacrum_5k", "sacrum_vhf.ply"]
+QUICK_SEEDS = 3
+
+#: Quality floors of quick mode, on the mean over its scenarios (never on time). Set from
+#: the full run's rows with a margin (see benchmarks/README.md): compliance at least, and
+#: relative ground-truth error at most.
+FLOORS = {
+    "fast": {"compliance": 0.90, "rel_gt_error": 0.95},
+    "paper": {"compliance": 0.85, "rel_gt_error": 0.98},
+}
+
+
+@dataclass(frozen=True)
+class Variant:
+    """One solver setting: a label, the knob it varies, and what to pass to the designer."""
+
+    label: str
+    knob: str
+    value: object
+    backend: str = "numpy"
+    options: dict = field(default_factory=dict)
+    baseline: bool = False
+
+    def run(self, case) -> harness.Metrics:
+        if self.baseline:
+            return harness.run_baseline(case)
+        return harness.run_solver(case, backend=self.backend, label=self.label, **self.options)
+
+
+DEFAULT = Variant("default (fast)", "default", "-", options={"method": "fast"})
+PAPER = Variant("method=paper", "method", "paper", options={"method": "paper"})
+BASELINE = Variant("baseline (closed form)", "method", "baseline", baseline=True)
+
+
+def gpu_available() -> bool:
+    """Whether ``make_backend("gpu", n)`` works here (a GL context can be created)."""
+    try:
+        from crayon_vtk.backends import make_backend
+
+        backend = make_backend("gpu", 1000)
+    except Exception:  # noqa: BLE001 - any failure means: not available
+        return False
+    backend.close()
+    return True
+
+
+def sweep_variants(gpu: bool) -> list:
+    """The knob sweep: defaults, each knob varied alone, the paper method, the baseline."""
+    out = [DEFAULT, PAPER, BASELINE]
+    for knob, values in KNOBS.items():
+        for v in values:
+            out.append(Variant(f"{knob}={v}", knob, v, options={"method": "fast", knob: v}))
+    if gpu:
+        out.append(Variant("backend=gpu", "backend", "gpu", backend="gpu", options={"method": "fast"}))
+    return out
+
+
+# -- aggregation ------------------------------------------------------------------------------
+@dataclass
+class Row:
+    """Aggregate of one variant over a set of cases."""
+
+    mesh: str
+    triangles: int
+    variant: Variant
+    metrics: list
+
+    def mean(self, name: str) -> float:
+        vals = [getattr(m, name) for m in self.metrics]
+        return float(np.nanmean(vals)) if vals else math.nan
+
+    @property
+    def quality(self) -> float:
+        return float(np.mean([m.quality for m in self.metrics]))
+
+    @property
+    def median_seconds(self) -> float:
+        return float(statistics.median(m.seconds for m in self.metrics))
+
+    @property
+    def max_seconds(self) -> float:
+        return float(max(m.seconds for m in self.metrics))
+
+    @property
+    def min_compliance(self) -> float:
+        return float(min(m.compliance for m in self.metrics))
+
+    @property
+    def success_rate(self) -> float:
+        return float(np.mean([m.success for m in self.metrics]))
+
+
+def run_rows(cases, variants, mesh: str, log=print) -> list:
+    """Solve every case with every variant; one :class:`Row` per variant."""
+    rows = []
+    tri = cases[0].prepared.n_faces
+    for v in variants:
+        metrics = [v.run(c) for c in cases]
+        rows.append(Row(mesh, tri, v, metrics))
+        r = rows[-1]
+        log(f"  {mesh:24s} {v.label:26s} compliance {r.mean('compliance'):.3f}  relGT {r.mean('rel_gt_error'):.3f}  "
+            f"quality {r.quality:.3f}  lights {r.mean('n_lights'):.1f}  median {r.median_seconds:.3f} s")
+    return rows
+
+
+def pareto(points) -> list:
+    """Indices of the non-dominated ``(seconds, quality)`` points, by increasing time."""
+    idx = sorted(range(len(points)), key=lambda i: (points[i][0], -points[i][1]))
+    front, best = [], -math.inf
+    for i in idx:
+        if points[i][1] > best:
+            front.append(i)
+            best = points[i][1]
+    return front
+
+
+def fit_exponent(sizes, seconds) -> float:
+    """Slope of ``log(seconds)`` against ``log(size)`` (least squares)."""
+    return float(np.polyfit(np.log(sizes), np.log(seconds), 1)[0])
+
+
+# -- report -----------------------------------------------------------------------------------
+def git_state() -> str:
+    """Short commit of the checkout and the package files with uncommitted edits, if any
+    (``$CRAYON_BENCH_COMMIT`` overrides it for runs from an exported snapshot)."""
+    root = Path(__file__).resolve().parents[1]
+
+    def git(*args):
+        return subprocess.run(["git", "-C", str(root), *args], capture_output=True, text=True, check=False).stdout.strip()
+
+    if os.environ.get("CRAYON_BENCH_COMMIT"):  # a run from an exported snapshot of that commit
+        return os.environ["CRAYON_BENCH_COMMIT"]
+    commit = git("rev-parse", "--short", "HEAD") or "unknown"
+    dirty = [line[3:] for line in git("status", "--porcelain", "--", "crayon_vtk", "glsl").splitlines()]
+    return commit + (f" + uncommitted changes in {', '.join(dirty)}" if dirty else "")
+
+
+def _fmt(x, digits=3) -> str:
+    return "n/a" if x is None or (isinstance(x, float) and math.isnan(x)) else f"{x:.{digits}f}"
+
+
+TABLE_HEAD = ("| mesh | triangles | setting | compliance (mean) | min | bright | dark | change outside | "
+              "rel. GT error | quality | lights | success | median s | max s | time / paper |\n"
+              "|---|---:|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|")
+
+
+def table_line(r: Row, paper_seconds: float) -> str:
+    ratio = r.median_seconds / paper_seconds if paper_seconds > 0 else math.nan
+    return (f"| {r.mesh} | {r.triangles} | {r.variant.label} | {_fmt(r.mean('compliance'))} | {_fmt(r.min_compliance, 2)} | "
+            f"{_fmt(r.mean('compliance_bright'))} | {_fmt(r.mean('compliance_dark'))} | {_fmt(r.mean('change_outside'))} | "
+            f"{_fmt(r.mean('rel_gt_error'))} | {_fmt(r.quality)} | {_fmt(r.mean('n_lights'), 1)} | "
+            f"{r.success_rate:.0%} | {r.median_seconds:.3g} | {r.max_seconds:.3g} | {ratio:.2g}x |")
+
+
+def _paper_seconds(rows) -> float:
+    return next(r.median_seconds for r in rows if r.variant.knob == "method" and r.variant.value == "paper")
+
+
+def quick_subset(scaling) -> dict:
+    """The quick mode's cases inside the full run: {method: list of Metrics} (seeds below
+    :data:`QUICK_SEEDS` on :data:`QUICK_MESHES`, the same cases quick mode solves)."""
+    out = {"fast": [], "paper": [], "baseline": []}
+    for r in scaling:
+        if r.mesh in QUICK_MESHES:
+            out[_method_of(r)] += r.metrics[:QUICK_SEEDS]
+    return out
+
+
+def write_markdown(path: Path, sweep, scaling, exponents, front, header: dict) -> None:
+    lines = ["# Accuracy vs time (ground-truth harness)", ""]
+    lines += [f"- {k}: {v}" for k, v in header.items()]
+    lines += ["", ("Metrics are means over the scenarios except seconds (median and max of the solve). "
+                   "quality = (compliance + 1 - rel. GT error) / 2. time / paper = median seconds over the paper "
+                   "method's median seconds on the same mesh in this run. success = the solver's own verdict "
+                   "(threshold, compliance floor and retain tolerance reached)."), ""]
+    lines += [f"## Knob sweep on {SWEEP_MESH} (one knob at a time from the defaults)", "", TABLE_HEAD]
+    ps = _paper_seconds(sweep)
+    lines += [table_line(r, ps) for r in sweep]
+    lines += ["", "Pareto front (quality vs median seconds, knob sweep): " +
+              ", ".join(f"{sweep[i].variant.label} ({sweep[i].median_seconds:.3f} s, {sweep[i].quality:.3f})" for i in front), ""]
+    lines += ["## Method x mesh size", "", TABLE_HEAD]
+    by_mesh: dict = {}
+    for r in scaling:
+        by_mesh.setdefault(r.mesh, []).append(r)
+    for rows in by_mesh.values():
+        ps = _paper_seconds(rows)
+        lines += [table_line(r, ps) for r in rows]
+    lines += ["", "Fitted exponent of median solve time vs triangles (t ~ n^k, least squares in log-log): " +
+              ", ".join(f"{m}: k = {k:.2f}" for m, k in exponents.items()), ""]
+    subset = quick_subset(scaling)
+    if all(subset.values()):
+        lines += [f"## Quick-mode cases ({', '.join(QUICK_MESHES)}, seeds 0-{QUICK_SEEDS - 1}): where its floors come from", ""]
+        lines += [f"- {m}: " + summary_line(summarize(ms)) for m, ms in subset.items()]
+        lines += ["- floors in force: " + ", ".join(f"{m} compliance >= {f['compliance']}, rel. GT error <= {f['rel_gt_error']}"
+                                                 for m, f in FLOORS.items()), ""]
+    path.write_text("\n".join(lines) + "\n")
+
+
+def plot_quality_vs_time(path: Path, sweep, front) -> None:
+    """Quality against median seconds: one polyline per knob through the defaults, the
+    other settings as labelled points, and the Pareto front (dashed)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(9, 6), dpi=90)
+    default = next(r for r in sweep if r.variant.knob == "default")
+
+    def xy(r):
+        return r.median_seconds, r.quality
+
+    colors = iter(plt.rcParams["axes.prop_cycle"].by_key()["color"])
+    for knob in KNOBS:
+        rows = [r for r in sweep if r.variant.knob == knob] + [default]
+        rows = [r for r in rows if not (knob == "visibility" and r is default)]
+        rows.sort(key=lambda r: _knob_value(r, knob))
+        pts = np.array([xy(r) for r in rows])
+        color = next(colors)
+        ax.plot(pts[:, 0], pts[:, 1], "o-", color=color, ms=4, lw=1, label=knob)
+        for r, (x, y) in zip(rows, pts):
+            if r is not default:
+                ax.annotate(str(r.variant.value), (x, y), fontsize=6.5, color=color, xytext=(3, -8), textcoords="offset points")
+    for r in sweep:
+        if r.variant.knob in ("method", "backend", "default") and not r.variant.baseline:
+            x, y = xy(r)
+            ax.scatter(x, y, marker="*" if r is default else "D", s=90 if r is default else 36, c="k", zorder=4)
+            ax.annotate(r.variant.label, (x, y), fontsize=7, xytext=(4, 4), textcoords="offset points")
+        if r.variant.baseline:
+            ax.axhline(r.quality, color="k", lw=1, ls=":", label=f"closed-form baseline ({r.median_seconds * 1e3:.2g} ms)")
+    fx, fy = zip(*(xy(sweep[i]) for i in front if not sweep[i].variant.baseline))
+    ax.step(fx, fy, where="post", color="gray", lw=1.2, ls="--", label="Pareto front (solver settings)", zorder=2)
+    ax.set_xscale("log")
+    ax.set_xlabel("median seconds per solve (log)")
+    ax.set_ylabel("quality = (compliance + 1 - rel. GT error) / 2")
+    ax.set_title(f"Accuracy vs time, {SWEEP_MESH}, one knob at a time from the defaults (star)")
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend(fontsize=7, loc="lower right")
+    fig.tight_layout()
+    fig.savefig(path)
+    plt.close(fig)
+
+
+def plot_time_vs_mesh(path: Path, scaling, exponents) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(7, 5), dpi=90)
+    for method, style in (("fast", "o-"), ("paper", "s-")):
+        rows = [r for r in scaling if _method_of(r) == method]
+        n = np.array([r.triangles for r in rows], float)
+        t = np.array([r.median_seconds for r in rows])
+        ax.plot(n, t, style, label=f"{method}: t ~ n^{exponents[method]:.2f}")
+        k = exponents[method]
+        c = np.exp(np.mean(np.log(t) - k * np.log(n)))
+        ax.plot(n, c * n**k, ":", color=ax.lines[-1].get_color(), lw=1)
+    ax.set_xscale("log")
+    ax.set_yscale("log")
+    ax.set_xlabel("triangles")
+    ax.set_ylabel("median seconds per solve")
+    ax.set_title("Solve time vs mesh size (numpy backend, 2 cores)")
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend()
+    fig.tight_layout()
+    fig.savefig(path)
+    plt.close(fig)
+
+
+def _knob_value(r: Row, knob: str):
+    """The value of ``knob`` a row ran with (SolveOptions' default where it did not set it)."""
+    from crayon_vtk.solver import SolveOptions
+
+    return r.variant.options.get(knob, getattr(SolveOptions(), knob))
+
+
+def _method_of(r: Row) -> str:
+    return "baseline" if r.variant.baseline else r.variant.options.get("method", "fast")
+
+
+# -- runs -------------------------------------------------------------------------------------
+def full_run(out_dir: Path = RESULTS, sweep_seeds: int = SWEEP_SEEDS, scaling_seeds: int = SCALING_SEEDS,
+             meshes=None, log=print) -> dict:
+    """The whole sweep; writes the markdown table and both plots into ``out_dir``."""
+    out_dir.mkdir(parents=True, exist_ok=True)
+    t0 = time.perf_counter()
+    load0 = os.getloadavg()[0]
+    gpu = gpu_available()
+    log(f"GPU backend available: {gpu}")
+    cases = harness.cases(SWEEP_MESH, range(sweep_seeds))
+    sweep = run_rows(cases, sweep_variants(gpu), SWEEP_MESH, log)
+    scaling = []
+    for mesh in meshes or SCALING_MESHES:
+        mc = harness.cases(mesh, range(scaling_seeds))
+        scaling += run_rows(mc, [DEFAULT, PAPER, BASELINE], mesh, log)
+    exponents = {}
+    for method in ("fast", "paper"):
+        rows = [r for r in scaling if _method_of(r) == method]
+        exponents[method] = fit_exponent([r.triangles for r in rows], [r.median_seconds for r in rows])
+    front = pareto([(r.median_seconds, r.quality) for r in sweep])
+    header = {
+        "commit": git_state(),
+        "machine": f"{platform.processor() or platform.machine()}, {os.cpu_count()} cores, Python {platform.python_version()}",
+        "GPU backend": "run (VTK OpenGL pass; here Mesa llvmpipe, i.e. CPU)" if gpu else "not available: rows left out",
+        "scenarios": f"{sweep_seeds} seeds on the sweep mesh, {scaling_seeds} per mesh in the scaling; "
+                     "seed s hides the default light moved plus s mod 3 extra spotlights",
+        "load average (1 min) at start / end": f"{load0:.2f} / {os.getloadavg()[0]:.2f} (other jobs share the 2 cores: times are noisy)",
+        "wall time of this run": f"{time.perf_counter() - t0:.0f} s",
+    }
+    write_markdown(out_dir / "accuracy_time.md", sweep, scaling, exponents, front, header)
+    plot_quality_vs_time(out_dir / "quality_vs_time.png", sweep, front)
+    plot_time_vs_mesh(out_dir / "time_vs_mesh_size.png", scaling, exponents)
+    log(f"wrote {out_dir / 'accuracy_time.md'} ({header['wall time of this run']})")
+    return {"sweep": sweep, "scaling": scaling, "exponents": exponents, "front": front}
+
+
+def quick_run(loader=None, log=print) -> dict:
+    """Quick mode's scenarios: {"fast" | "paper" | "baseline": list of Metrics}.
+
+    Parameters
+    ----------
+    loader : callable (file name) -> pv.PolyData, optional (tests pass ``real_mesh``)
+    """
+    out = {"fast": [], "paper": [], "baseline": []}
+    for mesh in QUICK_MESHES:
+        for case in harness.cases(mesh, range(QUICK_SEEDS), loader):
+            out["fast"].append(harness.run_solver(case, method="fast"))
+            out["paper"].append(harness.run_solver(case, method="paper"))
+            out["baseline"].append(harness.run_baseline(case))
+    for name, ms in out.items():
+        log(f"  {name:8s} " + summary_line(summarize(ms)))
+    return out
+
+
+def summarize(metrics) -> dict:
+    """Means of the quality metrics (and median seconds) over a list of Metrics."""
+    return {
+        "compliance": float(np.mean([m.compliance for m in metrics])),
+        "rel_gt_error": float(np.mean([m.rel_gt_error for m in metrics])),
+        "change_outside": float(np.mean([m.change_outside for m in metrics])),
+        "quality": float(np.mean([m.quality for m in metrics])),
+        "n_lights": float(np.mean([m.n_lights for m in metrics])),
+        "median_seconds": float(statistics.median(m.seconds for m in metrics)),
+    }
+
+
+def summary_line(s: dict) -> str:
+    return (f"compliance {s['compliance']:.3f}  rel GT error {s['rel_gt_error']:.3f}  change outside "
+            f"{s['change_outside']:.3f}  quality {s['quality']:.3f}  lights {s['n_lights']:.1f}  median {s['median_seconds']:.3f} s")
+
+
+def check_floors(results: dict) -> list:
+    """Messages for every quality floor in :data:`FLOORS` that ``results`` break (empty: all hold)."""
+    broken = []
+    for method, floor in FLOORS.items():
+        s = summarize(results[method])
+        if s["compliance"] < floor["compliance"]:
+            broken.append(f"{method}: mean compliance {s['compliance']:.3f} < floor {floor['compliance']:.3f}")
+        if s["rel_gt_error"] > floor["rel_gt_error"]:
+            broken.append(f"{method}: mean relative GT error {s['rel_gt_error']:.3f} > ceiling {floor['rel_gt_error']:.3f}")
+    return broken
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--quick", action="store_true", help="CI mode: few scenarios, assert the quality floors")
+    ap.add_argument("--sweep-seeds", type=int, default=SWEEP_SEEDS)
+    ap.add_argument("--scaling-seeds", type=int, default=SCALING_SEEDS)
+    ap.add_argument("--meshes", nargs="*", default=None, help="scaling meshes (default: all six)")
+    ap.add_argument("--out", type=Path, default=RESULTS)
+    args = ap.parse_args(argv)
+    if args.quick:
+        t0 = time.perf_counter()
+        results = quick_run()
+        broken = check_floors(results)
+        print(f"quick mode: {sum(len(v) for v in results.values())} solves in {time.perf_counter() - t0:.1f} s")
+        if broken:
+            print("QUALITY FLOOR BROKEN:\n  " + "\n  ".join(broken), file=sys.stderr)
+            return 1
+        print("all quality floors hold: " + ", ".join(f"{m} compliance >= {f['compliance']}, rel GT error <= "
+                                                      f"{f['rel_gt_error']}" for m, f in FLOORS.items()))
+        return 0
+    full_run(args.out, args.sweep_seeds, args.scaling_seeds, args.meshes)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
