@@ -266,6 +266,9 @@ class LightDesigner:
         >>> res.accepted and len(d.lights) >= 1
         True
         """
+        unknown = set(options) - set(SolveOptions.__dataclass_fields__)
+        if unknown:
+            raise InvalidArgumentError(f"unknown solve option(s) {sorted(unknown)}; see SolveOptions")
         opts = SolveOptions(**options)
         if not self.pending_strokes:
             raise SolveError("nothing to solve: paint or stroke first")

@@ -124,11 +124,19 @@ def stroke_from_screen(prepared, xy, camera, window_size, pen: str, radius_px: f
     cell = vtk.mutable(0)
     x = [0.0, 0.0, 0.0]
     pc = [0.0, 0.0, 0.0]
-    hits = []
+    hits, back = [], 0
     for a, b in zip(near, far):
         if locator.IntersectWithLine(a, b, 0.0, t, x, pc, sub, cell):
+            # A back face seen through a hole: VTK shades it with the flipped normal, which
+            # no outward-normal light model reproduces, so such samples paint nothing.
+            if prepared.face_normals[int(cell)] @ (eye - np.asarray(x)) < 0:
+                back += 1
+                continue
             hits.append(tuple(x))
     if not hits:
+        if back:
+            raise InvalidStrokeError(f"the stroke only touches back faces seen through a hole ({back} samples): "
+                                     "paint the outside of the surface")
         raise InvalidStrokeError("the stroke misses the model entirely (no sample hits the surface)")
     hits = np.asarray(hits)
     # Brush radius in world units at each hit's distance (perspective: grows with depth).
