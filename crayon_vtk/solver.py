@@ -163,8 +163,12 @@ def paper_gradient(fun, x, f0, step):
     return g
 
 
-def minimize_stage(objective: Objective, options: SolveOptions, progress=None):
-    """Minimise f over the enabled DOFs; returns ``(x, f_exact)`` of the best point seen."""
+def minimize_stage(objective: Objective, options: SolveOptions, tick=None):
+    """Minimise f over the enabled DOFs; returns ``(x, f_exact)`` of the best point seen.
+
+    ``tick()`` is called after every iteration (a viewer pumps its event loop there).
+    """
+    callback = (lambda *args: tick()) if tick is not None else None
     params = objective.params
     x0 = params.x0()
     f0 = objective(x0)
@@ -185,7 +189,8 @@ def minimize_stage(objective: Objective, options: SolveOptions, progress=None):
         def jac(x):
             return paper_gradient(fun, x, fun(x), options.fd_step)
 
-        optimize.minimize(fun, x0, jac=jac, method="CG", options={"maxiter": options.max_iter, "gtol": 1e-5})
+        optimize.minimize(fun, x0, jac=jac, method="CG", callback=callback,
+                          options={"maxiter": options.max_iter, "gtol": 1e-5})
         return best[0], best[1]
 
     x = x0
@@ -204,7 +209,7 @@ def minimize_stage(objective: Objective, options: SolveOptions, progress=None):
         if not has_grad:
             # scipy's default 1e-8 step changes a float32 objective by less than it resolves
             lbfgs["eps"] = getattr(objective.backend, "finite_difference_step", 1e-4)
-        res = optimize.minimize(fun, x, jac=jac, method="L-BFGS-B", bounds=bounds, options=lbfgs)
+        res = optimize.minimize(fun, x, jac=jac, method="L-BFGS-B", bounds=bounds, options=lbfgs, callback=callback)
         x = np.clip(res.x, [b[0] for b in bounds], [b[1] for b in bounds])
         consider(x, objective(x))
     return best[0], best[1]
@@ -245,11 +250,20 @@ def staged_solve(lights, user_dofs, frame, backend, make_sphere, options: SolveO
     def objective_for(rig_, kinds):
         return Objective(backend, RigParameters(rig_, frame, kinds))
 
+    current = {"stage": "start", "fraction": 0.0}
+
+    def report_stage(stage, fraction):
+        current.update(stage=stage, fraction=fraction)
+        report(stage, fraction)
+
+    def tick():  # per optimiser iteration: the same stage and fraction, so a GUI stays live
+        report(current["stage"], current["fraction"])
+
     def run_stage(name, rig_, kinds, f_before):
         t = time.perf_counter()
         e0 = backend.evaluations
         obj = objective_for(rig_, kinds)
-        x, f = minimize_stage(obj, options)
+        x, f = minimize_stage(obj, options, tick if progress else None)
         new_rig = obj.params.spotlights(x)
         stages.append(StageReport(name, f_before, f, backend.evaluations - e0, time.perf_counter() - t, False))
         return new_rig, f
@@ -274,7 +288,7 @@ def staged_solve(lights, user_dofs, frame, backend, make_sphere, options: SolveO
 
         Returns (rig, dofs, f, added, success, path) with ``path`` the f after each kept light.
         """
-        report(f"scoring the sphere of lights ({label})", 0.2)
+        report_stage(f"scoring the sphere of lights ({label})", 0.2)
         sphere = make_sphere(rig_)
         added = attempts = 0
         success, path = False, []
@@ -288,7 +302,7 @@ def staged_solve(lights, user_dofs, frame, backend, make_sphere, options: SolveO
             b = sphere.best()
             new = sphere.initial_light(b, aim=options.aim)
             sphere.attenuate(b)
-            report(f"adding light {added + 1}", 0.2 + 0.7 * attempts / (options.max_new_lights + 2))
+            report_stage(f"adding light {added + 1}", 0.2 + 0.7 * attempts / (options.max_new_lights + 2))
             kinds = [enabled_kinds(d, INTENSITY) for d in dofs_] + [set(ALL)]
             trial, f_new = run_stage(f"{label}: add light at bin {b}", rig_ + [new], kinds, f_)
             if not f_new < f_ - options.min_gain:
@@ -308,9 +322,9 @@ def staged_solve(lights, user_dofs, frame, backend, make_sphere, options: SolveO
     f = objective_for(rig, [set()] * len(rig))(np.zeros(0))
     history = [f]
     moved = None  # stage 1's rig when it relights the rest of the model
-    report("start", 0.0)
+    report_stage("start", 0.0)
     if rig:
-        report("move existing lights", 0.05)
+        report_stage("move existing lights", 0.05)
         kinds = [enabled_kinds(d, set(options.stage1_dofs)) for d in dofs]
         trial, f_new = run_stage("move existing lights", rig, kinds, f)
         if f_new < f:
@@ -355,7 +369,7 @@ def staged_solve(lights, user_dofs, frame, backend, make_sphere, options: SolveO
                         f"of the model changed (retain error {retain_error(rig):.3f} > {options.retain_tolerance})")
     elif not success:
         warnings.append(f"threshold not reached: f = {f:.4f} (T_f = {options.threshold})")
-    report("done", 1.0)
+    report_stage("done", 1.0)
     return dict(lights=rig, dofs=dofs, f=f, history=history, stages=stages, added=added, removed=removed,
                 success=success, compliance=comp, warnings=warnings)
 
