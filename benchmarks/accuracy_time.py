@@ -187,15 +187,24 @@ def _fmt(x, digits=3) -> str:
 
 
 TABLE_HEAD = ("| mesh | triangles | setting | compliance (mean) | min | bright | dark | change outside | "
-              "rel. GT error | quality | lights | success | median s | max s | time / paper |\n"
-              "|---|---:|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|")
+              "rel. GT error | quality | Δ quality vs default (± s.e.) | lights | success | median s | max s | "
+              "time / paper |\n"
+              "|---|---:|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|")
 
 
-def table_line(r: Row, paper_seconds: float) -> str:
+def paired_delta(r: Row, ref: Row) -> tuple:
+    """Mean and standard error of the per-scenario quality difference ``r - ref``."""
+    d = np.array([a.quality - b.quality for a, b in zip(r.metrics, ref.metrics)])
+    se = float(d.std(ddof=1) / math.sqrt(len(d))) if len(d) > 1 else math.nan
+    return float(d.mean()), se
+
+
+def table_line(r: Row, paper_seconds: float, ref: Row) -> str:
     ratio = r.median_seconds / paper_seconds if paper_seconds > 0 else math.nan
+    delta, se = paired_delta(r, ref)
     return (f"| {r.mesh} | {r.triangles} | {r.variant.label} | {_fmt(r.mean('compliance'))} | {_fmt(r.min_compliance, 2)} | "
             f"{_fmt(r.mean('compliance_bright'))} | {_fmt(r.mean('compliance_dark'))} | {_fmt(r.mean('change_outside'))} | "
-            f"{_fmt(r.mean('rel_gt_error'))} | {_fmt(r.quality)} | {_fmt(r.mean('n_lights'), 1)} | "
+            f"{_fmt(r.mean('rel_gt_error'))} | {_fmt(r.quality)} | {delta:+.3f} ± {_fmt(se)} | {_fmt(r.mean('n_lights'), 1)} | "
             f"{r.success_rate:.0%} | {r.median_seconds:.3g} | {r.max_seconds:.3g} | {ratio:.2g}x |")
 
 
@@ -217,12 +226,14 @@ def write_markdown(path: Path, sweep, scaling, exponents, front, header: dict) -
     lines = ["# Accuracy vs time (ground-truth harness)", ""]
     lines += [f"- {k}: {v}" for k, v in header.items()]
     lines += ["", ("Metrics are means over the scenarios except seconds (median and max of the solve). "
+                   "Δ quality vs default = mean over the same scenarios of (this row's quality - the default "
+                   "fast row's quality on that mesh), ± its standard error: differences inside ~2 s.e. are noise. "
                    "quality = (compliance + 1 - rel. GT error) / 2. time / paper = median seconds over the paper "
                    "method's median seconds on the same mesh in this run. success = the solver's own verdict "
                    "(threshold, compliance floor and retain tolerance reached)."), ""]
     lines += [f"## Knob sweep on {SWEEP_MESH} (one knob at a time from the defaults)", "", TABLE_HEAD]
-    ps = _paper_seconds(sweep)
-    lines += [table_line(r, ps) for r in sweep]
+    ps, ref = _paper_seconds(sweep), sweep[0]
+    lines += [table_line(r, ps, ref) for r in sweep]
     lines += ["", "Pareto front (quality vs median seconds, knob sweep): " +
               ", ".join(f"{sweep[i].variant.label} ({sweep[i].median_seconds:.3f} s, {sweep[i].quality:.3f})" for i in front), ""]
     lines += ["## Method x mesh size", "", TABLE_HEAD]
@@ -231,7 +242,7 @@ def write_markdown(path: Path, sweep, scaling, exponents, front, header: dict) -
         by_mesh.setdefault(r.mesh, []).append(r)
     for rows in by_mesh.values():
         ps = _paper_seconds(rows)
-        lines += [table_line(r, ps) for r in rows]
+        lines += [table_line(r, ps, rows[0]) for r in rows]
     lines += ["", "Fitted exponent of median solve time vs triangles (t ~ n^k, least squares in log-log): " +
               ", ".join(f"{m}: k = {k:.2f}" for m, k in exponents.items()), ""]
     subset = quick_subset(scaling)
@@ -241,6 +252,21 @@ def write_markdown(path: Path, sweep, scaling, exponents, front, header: dict) -
         lines += ["- floors in force: " + ", ".join(f"{m} compliance >= {f['compliance']}, rel. GT error <= {f['rel_gt_error']}"
                                                  for m, f in FLOORS.items()), ""]
     path.write_text("\n".join(lines) + "\n")
+
+
+def write_cases_csv(path: Path, rows) -> None:
+    """Per-scenario metrics of every row (one line per solve) for re-analysis."""
+    import csv
+
+    fields = ["mesh", "triangles", "setting"] + list(rows[0].metrics[0].numbers()) + ["seconds", "quality"]
+    with path.open("w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(fields)
+        for r in rows:
+            for m in r.metrics:
+                vals = {**m.numbers(), "seconds": m.seconds, "quality": m.quality}
+                w.writerow([r.mesh, r.triangles, r.variant.label] + [
+                    f"{vals[k]:.6g}" if isinstance(vals[k], float) else vals[k] for k in fields[3:]])
 
 
 def plot_quality_vs_time(path: Path, sweep, front) -> None:
@@ -356,6 +382,7 @@ def full_run(out_dir: Path = RESULTS, sweep_seeds: int = SWEEP_SEEDS, scaling_se
         "wall time of this run": f"{time.perf_counter() - t0:.0f} s",
     }
     write_markdown(out_dir / "accuracy_time.md", sweep, scaling, exponents, front, header)
+    write_cases_csv(out_dir / "accuracy_time_cases.csv", sweep + scaling)
     plot_quality_vs_time(out_dir / "quality_vs_time.png", sweep, front)
     plot_time_vs_mesh(out_dir / "time_vs_mesh_size.png", scaling, exponents)
     log(f"wrote {out_dir / 'accuracy_time.md'} ({header['wall time of this run']})")
