@@ -3,27 +3,27 @@ the numerics live in their own modules (mesh, shading, strokes, target, solver).
 
 from __future__ import annotations
 
-import numpy as np
-from threadpoolctl import threadpool_limits
-
 import math
 import time
 from dataclasses import dataclass, field
 
+import numpy as np
+from threadpoolctl import threadpool_limits
+
 from .backends.base import Problem
-from .errors import CrayonError, InvalidArgumentError, InvalidLightError, SolveError
+from .errors import InvalidArgumentError, InvalidLightError, SolveError
 from .light_file import save_lights
 from .light_sphere import LightSphere
-from .objective import DOF_KINDS
-from .sampling import srn_sample
-from .solver import SolveOptions, SolveResult, merge_lights, staged_solve
-from .strokes import MAX_STRENGTH, stroke_from_ids, stroke_from_screen
-from .target import build_target
 from .material import Material
 from .mesh import PreparedMesh
+from .objective import DOF_KINDS
 from .render import mesh_actor, set_scene_lights
+from .sampling import srn_sample
 from .shading import Effects, Frame, LightArrays, shade
+from .solver import SolveOptions, SolveResult, merge_lights, staged_solve
 from .spotlight import Spotlight, default_spotlight
+from .strokes import MAX_STRENGTH, stroke_from_ids, stroke_from_screen
+from .target import build_target
 
 BACKENDS = ("auto", "numpy", "gpu")
 

@@ -49,7 +49,7 @@ class Material:
         return self.specular > 0.0
 
     @classmethod
-    def coerce(cls, material) -> "Material":
+    def coerce(cls, material) -> Material:
         """Accept ``None`` (defaults), a :class:`Material` or a mapping of its fields."""
         if material is None:
             return cls()

@@ -104,7 +104,7 @@ class RigParameters:
 
     def bounds(self, intensity=(0.0, 1.0)) -> list[tuple[float, float]]:
         out = []
-        for j, kind, comp in self.slots:
+        for _, kind, comp in self.slots:
             if kind in ("position", "direction"):
                 out.append((_POLE_MARGIN, np.pi - _POLE_MARGIN) if comp == 0 else (-np.pi, np.pi))
             elif kind == "intensity":

@@ -45,7 +45,7 @@ class Effects:
     shadows: bool = False
 
     @classmethod
-    def for_scene(cls, lights, material: Material) -> "Effects":
+    def for_scene(cls, lights, material: Material) -> Effects:
         lights = list(lights)
         return cls(
             specular=material.has_specular and bool(lights),
@@ -54,7 +54,7 @@ class Effects:
         )
 
     @classmethod
-    def full(cls) -> "Effects":
+    def full(cls) -> Effects:
         return cls(True, True, True)
 
     def names(self) -> list[str]:
@@ -110,7 +110,7 @@ class LightArrays:
         return len(self.intensity)
 
     @classmethod
-    def from_spotlights(cls, lights, frame: Frame) -> "LightArrays":
+    def from_spotlights(cls, lights, frame: Frame) -> LightArrays:
         lights = list(lights)
         if not lights:
             z3 = np.zeros((0, 3))

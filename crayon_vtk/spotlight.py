@@ -121,7 +121,7 @@ class Spotlight:
         """Intensity times the mean colour: the grey-scale strength the model uses."""
         return self.intensity * float(np.mean(self.color))
 
-    def replace(self, **changes) -> "Spotlight":
+    def replace(self, **changes) -> Spotlight:
         """A copy with some fields changed (validated again)."""
         return replace(self, **changes)
 
@@ -143,7 +143,7 @@ class Spotlight:
         return light
 
     @classmethod
-    def from_vtk(cls, light) -> "Spotlight":
+    def from_vtk(cls, light) -> Spotlight:
         """The exact inverse of :meth:`to_vtk` for any positional ``vtkLight``.
 
         Raises

@@ -250,7 +250,7 @@ if _QT_ERROR is None:
             return action
 
         def _build_actions(self):
-            from .plotter_component import PEN_COLORS
+            from .overlays import PEN_COLORS
 
             group = QtGui.QActionGroup(self)
             group.setExclusive(True)

@@ -9,6 +9,8 @@ import numpy as np
 import pytest
 import pyvista as pv
 
+from tests.xvfb import xvfb_display  # noqa: F401  (session X display for the Qt viewer tests)
+
 pv.OFF_SCREEN = True
 ROOT = Path(__file__).resolve().parents[1]
 MESH_DIR = Path(os.environ.get("CRAYON_TEST_MESHES", ROOT.parent / "shared" / "meshes"))
@@ -59,5 +61,3 @@ def artifacts_dir() -> Path:
 def rng():
     return np.random.default_rng(1234)
 
-
-from tests.xvfb import xvfb_display  # noqa: F401  (session X display for the Qt viewer tests)

@@ -12,7 +12,7 @@ import os
 import numpy as np
 import pytest
 import pyvista as pv
-from hypothesis import HealthCheck, assume, given, settings
+from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 import crayon_vtk as cv

@@ -119,7 +119,7 @@ class _Target:
     side: int
 
     @classmethod
-    def create(cls, window, side: int, comps: int) -> "_Target":
+    def create(cls, window, side: int, comps: int) -> _Target:
         tex = _float_texture(window, side, comps)
         fbo = vtk.vtkOpenGLFramebufferObject()
         fbo.SetContext(window)
