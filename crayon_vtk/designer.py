@@ -303,10 +303,16 @@ class LightDesigner:
         others = srn_sample(pm.points - pm.center, hits, pm.edges, opts.n_other, rng, exclude=self._past_hits)
         kept = np.setdiff1d(self._past_hits, hits)  # earlier inputs' results are retained
         other = np.concatenate([others, kept]).astype(int)
-        ids = np.concatenate([hits, other])
-        weights = np.concatenate([np.full(len(hits), 0.7 / len(hits)),
+        # f_change is a mean over V_h: a seeded subsample estimates it at a cost that does not
+        # grow with the mesh's resolution (compliance is still judged on every hit vertex).
+        pick = np.arange(len(hits))
+        if len(hits) > opts.max_hits:
+            pick = np.sort(rng.choice(len(hits), size=opts.max_hits, replace=False))
+        hit_ids, hit_sign = hits[pick], field_.hit_sign[pick]
+        ids = np.concatenate([hit_ids, other])
+        weights = np.concatenate([np.full(len(hit_ids), 0.7 / len(hit_ids)),
                                   np.full(len(other), 0.1 / max(len(other), 1))])
-        groups = np.concatenate([np.zeros(len(hits), int), np.ones(len(other), int)])
+        groups = np.concatenate([np.zeros(len(hit_ids), int), np.ones(len(other), int)])
         problem = Problem(frame.to_local(pm.points[ids]), pm.normals[ids], field_.target[ids], weights, groups,
                           self.material, frame.to_local(self.eye), effects)
         backend = self._backend(len(ids))
@@ -315,16 +321,16 @@ class LightDesigner:
         def make_sphere(rig):
             """Bins scored by the hit vertices and, where ``rig`` left parts of V_other below
             their target (moved lights), by those deficits as implicit bright strokes."""
-            sel = np.arange(len(hits))
+            sel = np.arange(len(hit_ids))
             vis = None
             if opts.visibility == "rays" or (opts.visibility == "auto" and effects.shadows):
                 from .visibility import bin_visibility
 
-                sel = np.sort(rng.choice(len(hits), size=min(len(hits), 32), replace=False))
-                vis = bin_visibility(pm, hits[sel], opts.n_bins)
-            ids_, signs, weights_ = hits[sel], field_.hit_sign[sel], np.ones(len(sel))
+                sel = np.sort(rng.choice(len(hit_ids), size=min(len(hit_ids), 32), replace=False))
+                vis = bin_visibility(pm, hit_ids[sel], opts.n_bins)
+            ids_, signs, weights_ = hit_ids[sel], hit_sign[sel], np.ones(len(sel))
             c = np.minimum(backend.intensities(LightArrays.from_spotlights(rig, frame)), 1.0)
-            deficit = (problem.targets - c)[len(hits):]
+            deficit = (problem.targets - c)[len(hit_ids):]
             low = np.flatnonzero(deficit > 0.05)
             if len(low):
                 ids_ = np.concatenate([ids_, other[low]])

@@ -52,6 +52,7 @@ class SolveOptions:
     hot_spot_k: float = 0.4
     n_bins: int = 400
     n_other: int = 2000
+    max_hits: int = 2000
     visibility: str = "auto"
     aim: str = "hits"
     max_iter: int = 60
@@ -74,7 +75,7 @@ class SolveOptions:
             raise InvalidArgumentError(f"visibility must be 'auto', 'off' or 'rays', got {self.visibility!r}")
         if self.aim not in ("hits", "center"):
             raise InvalidArgumentError(f"aim must be 'hits' or 'center', got {self.aim!r}")
-        for name in ("max_new_lights", "n_bins", "n_other", "max_iter"):
+        for name in ("max_new_lights", "n_bins", "n_other", "max_iter", "max_hits"):
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < 0:
                 raise InvalidArgumentError(f"{name} must be a non-negative integer, got {v!r}")
@@ -82,6 +83,8 @@ class SolveOptions:
             raise InvalidArgumentError(f"min_gain must be a finite number >= 0, got {self.min_gain!r}")
         if not set(self.stage1_dofs) <= set(DOF_KINDS):
             raise InvalidArgumentError(f"stage1_dofs must be drawn from {DOF_KINDS}, got {self.stage1_dofs!r}")
+        if self.max_hits < 1:
+            raise InvalidArgumentError(f"max_hits must be >= 1, got {self.max_hits}")
         if self.n_bins < 6:
             raise InvalidArgumentError(f"n_bins must be >= 6, got {self.n_bins}")
         for name in ("threshold", "compliance_floor", "compliance_margin", "hot_spot_k", "tol", "abs_eps", "fd_step", "falloff"):
