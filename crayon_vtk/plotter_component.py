@@ -456,35 +456,24 @@ class CrayonComponent:
         -------
         SolveResult
         """
-        d = self._require()
+        return self._run_solve(self._require().solve, **options)
+
+    def repeat_last(self, **options):
+        """Apply the last input again (:meth:`LightDesigner.repeat_last`) and show the lights."""
+        return self._run_solve(self._require().repeat_last, **options)
+
+    def _run_solve(self, solve, **options):
+        """Run a designer solve (no re-entry, no half-drawn drag) and show its outcome."""
         if self.solving:
             raise InvalidArgumentError("a solve is already running")
         self._drag = None
         self.solving = True
         try:
-            result = d.solve(**options)
+            result = solve(**options)
         finally:
             self.solving = False
             self._sync()
         self.message = self._describe(result)
-        self._update_status()
-        self._render()
-        self._emit("lights")
-        return result
-
-    def repeat_last(self, **options):
-        """Apply the last input again (:meth:`LightDesigner.repeat_last`) and show the lights."""
-        d = self._require()
-        if self.solving:
-            raise InvalidArgumentError("a solve is already running")
-        self._drag = None
-        self.solving = True
-        try:
-            result = d.repeat_last(**options)
-        finally:
-            self.solving = False
-            self._sync()
-        self.message = self._describe(result) if hasattr(result, "lights") else "repeated last input"
         self._update_status()
         self._render()
         self._emit("lights")
