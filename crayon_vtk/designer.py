@@ -289,7 +289,10 @@ class LightDesigner:
         t0 = time.perf_counter()
         pm, frame = self.prepared, self.frame
         rng = np.random.default_rng(self.seed)
+        # New lights are spotlights: the cone test is simulated as soon as one may be added.
         effects = self.effects()
+        if opts.max_new_lights > 0 and not effects.cone:
+            effects = Effects(specular=effects.specular, cone=True, attenuation=effects.attenuation)
         current = self.intensities(camera=None)
         field_ = build_target(current, strokes, pm, falloff=opts.falloff, max_strength=MAX_STRENGTH)
         warnings = []

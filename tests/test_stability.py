@@ -368,3 +368,12 @@ def test_a_million_triangles_stays_bounded(real_mesh):
     assert res.accepted and np.isfinite(res.objective)
     assert_finite_rig(d.lights)
     assert peak < 1.5 * 2**30, f"peak {peak / 2**20:.0f} MB"
+
+
+def test_new_spotlights_are_modelled_with_their_cone_in_an_omni_scene():
+    omni = cv.Spotlight(position=(2, 2, 2), focal_point=(0, 0, 0), cone_angle=180, intensity=0.6)
+    d = cv.LightDesigner(SPHERE, lights=[omni])
+    assert not d.effects().cone
+    d.paint(bright_patch(d, 0.2), "bright")
+    res = d.solve(max_new_lights=1)
+    assert res.effects.cone  # the solve's objective models the cone a new light has
