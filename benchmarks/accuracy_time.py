@@ -49,11 +49,13 @@ QUICK_MESHES = ["sacrum_5k", "sacrum_vhf.ply"]
 QUICK_SEEDS = 3
 
 #: Quality floors of quick mode, on the mean over its scenarios (never on time). Set from
-#: the full run's rows with a margin (see benchmarks/README.md): compliance at least, and
-#: relative ground-truth error at most.
+#: the full run at d6a8148 (benchmarks/results/accuracy_time.md, "Quick-mode cases": the
+#: same six cases) with a margin: fast compliance 0.996 and rel. GT error 0.856, paper
+#: 0.985 and 0.855 (the baseline: 0.901 and 0.878). A ceiling of 0.93 on the relative GT
+#: error still demands that the rig move at least 7 % of the way towards the hidden one.
 FLOORS = {
-    "fast": {"compliance": 0.90, "rel_gt_error": 0.95},
-    "paper": {"compliance": 0.85, "rel_gt_error": 0.98},
+    "fast": {"compliance": 0.95, "rel_gt_error": 0.93},
+    "paper": {"compliance": 0.93, "rel_gt_error": 0.93},
 }
 
 
@@ -129,6 +131,12 @@ class Row:
         return float(max(m.seconds for m in self.metrics))
 
     @property
+    def seconds_per_evaluation(self) -> float:
+        """Median over scenarios of solve seconds per objective evaluation (0 evaluations: nan)."""
+        vals = [m.seconds / m.evaluations for m in self.metrics if m.evaluations > 0]
+        return float(statistics.median(vals)) if vals else math.nan
+
+    @property
     def min_compliance(self) -> float:
         return float(min(m.compliance for m in self.metrics))
 
@@ -187,9 +195,9 @@ def _fmt(x, digits=3) -> str:
 
 
 TABLE_HEAD = ("| mesh | triangles | setting | compliance (mean) | min | bright | dark | change outside | "
-              "rel. GT error | quality | Δ quality vs default (± s.e.) | lights | success | median s | max s | "
-              "time / paper |\n"
-              "|---|---:|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|")
+              "rel. GT error | quality | Δ quality vs default (± s.e.) | lights | success | evaluations (median) | "
+              "median s | max s | time / paper |\n"
+              "|---|---:|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|")
 
 
 def paired_delta(r: Row, ref: Row) -> tuple:
@@ -202,10 +210,12 @@ def paired_delta(r: Row, ref: Row) -> tuple:
 def table_line(r: Row, paper_seconds: float, ref: Row) -> str:
     ratio = r.median_seconds / paper_seconds if paper_seconds > 0 else math.nan
     delta, se = paired_delta(r, ref)
-    return (f"| {r.mesh} | {r.triangles} | {r.variant.label} | {_fmt(r.mean('compliance'))} | {_fmt(r.min_compliance, 2)} | "
+    label = r.variant.label + (" (= default: identical numbers)" if r is not ref and equivalent(r, ref) else "")
+    evals = statistics.median(m.evaluations for m in r.metrics)
+    return (f"| {r.mesh} | {r.triangles} | {label} | {_fmt(r.mean('compliance'))} | {_fmt(r.min_compliance, 2)} | "
             f"{_fmt(r.mean('compliance_bright'))} | {_fmt(r.mean('compliance_dark'))} | {_fmt(r.mean('change_outside'))} | "
             f"{_fmt(r.mean('rel_gt_error'))} | {_fmt(r.quality)} | {delta:+.3f} ± {_fmt(se)} | {_fmt(r.mean('n_lights'), 1)} | "
-            f"{r.success_rate:.0%} | {r.median_seconds:.3g} | {r.max_seconds:.3g} | {ratio:.2g}x |")
+            f"{r.success_rate:.0%} | {evals:.0f} | {r.median_seconds:.3g} | {r.max_seconds:.3g} | {ratio:.2g}x |")
 
 
 def _paper_seconds(rows) -> float:
@@ -243,8 +253,9 @@ def write_markdown(path: Path, sweep, scaling, exponents, front, header: dict) -
     for rows in by_mesh.values():
         ps = _paper_seconds(rows)
         lines += [table_line(r, ps, rows[0]) for r in rows]
-    lines += ["", "Fitted exponent of median solve time vs triangles (t ~ n^k, least squares in log-log): " +
-              ", ".join(f"{m}: k = {k:.2f}" for m, k in exponents.items()), ""]
+    lines += ["", "Fitted exponent of time vs triangles (t ~ n^k, least squares in log-log over the six meshes): " +
+              ", ".join(f"{m}: k = {k:.2f}" for m, k in exponents.items()) +
+              " (per solve: median seconds; per evaluation: median of seconds / objective evaluations).", ""]
     subset = quick_subset(scaling)
     if all(subset.values()):
         lines += [f"## Quick-mode cases ({', '.join(QUICK_MESHES)}, seeds 0-{QUICK_SEEDS - 1}): where its floors come from", ""]
@@ -254,59 +265,96 @@ def write_markdown(path: Path, sweep, scaling, exponents, front, header: dict) -
     path.write_text("\n".join(lines) + "\n")
 
 
-def write_cases_csv(path: Path, rows) -> None:
-    """Per-scenario metrics of every row (one line per solve) for re-analysis."""
+CSV_FIELDS = ["section", "mesh", "triangles", "setting"]
+
+
+def write_cases_csv(path: Path, sweep, scaling, header: dict) -> None:
+    """Per-scenario metrics of every row (one line per solve), after ``# key: value`` lines
+    holding ``header``; :func:`read_cases_csv` rebuilds the rows (``--replot``)."""
     import csv
 
-    fields = ["mesh", "triangles", "setting"] + list(rows[0].metrics[0].numbers()) + ["seconds", "quality"]
+    metric_fields = list(harness.Metrics.__dataclass_fields__)
     with path.open("w", newline="") as fh:
+        for k, v in header.items():
+            fh.write(f"# {k}: {v}\n")
         w = csv.writer(fh)
-        w.writerow(fields)
-        for r in rows:
-            for m in r.metrics:
-                vals = {**m.numbers(), "seconds": m.seconds, "quality": m.quality}
-                w.writerow([r.mesh, r.triangles, r.variant.label] + [
-                    f"{vals[k]:.6g}" if isinstance(vals[k], float) else vals[k] for k in fields[3:]])
+        w.writerow(CSV_FIELDS + metric_fields + ["quality"])
+        for section, rows in (("sweep", sweep), ("scaling", scaling)):
+            for r in rows:
+                for m in r.metrics:
+                    vals = [getattr(m, k) for k in metric_fields] + [m.quality]
+                    w.writerow([section, r.mesh, r.triangles, r.variant.label] +
+                               [repr(v) if isinstance(v, float) else v for v in vals])
+
+
+def read_cases_csv(path: Path):
+    """``(header, sweep, scaling)`` from a file :func:`write_cases_csv` wrote."""
+    import csv
+
+    header, body = {}, []
+    for line in path.read_text().splitlines():
+        if line.startswith("# "):
+            k, _, v = line[2:].partition(": ")
+            if not k.startswith("tables and plots rewritten"):
+                header[k] = v
+        else:
+            body.append(line)
+    variants = {v.label: v for v in sweep_variants(True) + [DEFAULT, PAPER, BASELINE]}
+    types = {k: f.type for k, f in harness.Metrics.__dataclass_fields__.items()}
+    cast = {"float": float, "int": int, "str": str, "bool": lambda x: x == "True"}
+    rows: dict = {}
+    for rec in csv.DictReader(body):
+        m = harness.Metrics(**{k: cast[types[k]](rec[k]) for k in types})
+        key = (rec["section"], rec["mesh"], rec["setting"])
+        if key not in rows:
+            rows[key] = Row(rec["mesh"], int(rec["triangles"]), variants[rec["setting"]], [])
+        rows[key].metrics.append(m)
+    sweep = [r for (sec, _, _), r in rows.items() if sec == "sweep"]
+    scaling = [r for (sec, _, _), r in rows.items() if sec == "scaling"]
+    return header, sweep, scaling
 
 
 def plot_quality_vs_time(path: Path, sweep, front) -> None:
-    """Quality against median seconds: one polyline per knob through the defaults, the
-    other settings as labelled points, and the Pareto front (dashed)."""
+    """Quality against median seconds: one polyline per knob through the defaults (star),
+    error bars of the paired difference to the default, the other settings as diamonds and
+    the Pareto front (dashed). Rows identical to the default are not drawn again."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     fig, ax = plt.subplots(figsize=(9, 6), dpi=90)
-    default = next(r for r in sweep if r.variant.knob == "default")
-
-    def xy(r):
-        return r.median_seconds, r.quality
-
+    default = sweep[0]
     colors = iter(plt.rcParams["axes.prop_cycle"].by_key()["color"])
     for knob in KNOBS:
-        rows = [r for r in sweep if r.variant.knob == knob] + [default]
-        rows = [r for r in rows if not (knob == "visibility" and r is default)]
+        rows = [r for r in sweep if r.variant.knob == knob and not equivalent(r, default)]
+        if knob != "visibility":
+            rows.append(default)
         rows.sort(key=lambda r: _knob_value(r, knob))
-        pts = np.array([xy(r) for r in rows])
         color = next(colors)
-        ax.plot(pts[:, 0], pts[:, 1], "o-", color=color, ms=4, lw=1, label=knob)
-        for r, (x, y) in zip(rows, pts):
-            if r is not default:
-                ax.annotate(str(r.variant.value), (x, y), fontsize=6.5, color=color, xytext=(3, -8), textcoords="offset points")
+        ax.plot([r.median_seconds for r in rows], [r.quality for r in rows], "-", color=color, lw=1, label=knob)
+        for r in rows:
+            if r is default:
+                continue
+            se = paired_delta(r, default)[1]
+            ax.errorbar(r.median_seconds, r.quality, yerr=se, fmt="o", color=color, ms=4, capsize=2, lw=0.8)
+            ax.annotate(str(r.variant.value), (r.median_seconds, r.quality), fontsize=6.5, color=color,
+                        xytext=(3, -9), textcoords="offset points")
     for r in sweep:
-        if r.variant.knob in ("method", "backend", "default") and not r.variant.baseline:
-            x, y = xy(r)
-            ax.scatter(x, y, marker="*" if r is default else "D", s=90 if r is default else 36, c="k", zorder=4)
-            ax.annotate(r.variant.label, (x, y), fontsize=7, xytext=(4, 4), textcoords="offset points")
-        if r.variant.baseline:
-            ax.axhline(r.quality, color="k", lw=1, ls=":", label=f"closed-form baseline ({r.median_seconds * 1e3:.2g} ms)")
-    fx, fy = zip(*(xy(sweep[i]) for i in front if not sweep[i].variant.baseline))
-    ax.step(fx, fy, where="post", color="gray", lw=1.2, ls="--", label="Pareto front (solver settings)", zorder=2)
+        if r.variant.knob in ("method", "backend") and not r.variant.baseline:
+            ax.errorbar(r.median_seconds, r.quality, yerr=paired_delta(r, default)[1], fmt="D", color="k", ms=5, capsize=2)
+            ax.annotate(r.variant.label, (r.median_seconds, r.quality), fontsize=7, xytext=(4, 4), textcoords="offset points")
+    ax.scatter(default.median_seconds, default.quality, marker="*", s=160, c="k", zorder=5, label="defaults")
+    fx, fy = zip(*((sweep[i].median_seconds, sweep[i].quality) for i in front if not sweep[i].variant.baseline))
+    ax.step(fx, fy, where="post", color="gray", lw=1.5, ls="--", label="Pareto front (solver settings)", zorder=2)
+    base = next((r for r in sweep if r.variant.baseline), None)
+    if base is not None:
+        ax.text(0.01, 0.02, f"closed-form baseline: quality {base.quality:.3f} at {base.median_seconds * 1e3:.2g} ms "
+                "(below the plotted range)", transform=ax.transAxes, fontsize=7.5)
     ax.set_xscale("log")
     ax.set_xlabel("median seconds per solve (log)")
     ax.set_ylabel("quality = (compliance + 1 - rel. GT error) / 2")
-    ax.set_title(f"Accuracy vs time, {SWEEP_MESH}, one knob at a time from the defaults (star)")
+    ax.set_title(f"Accuracy vs time, {SWEEP_MESH}, {len(default.metrics)} hidden rigs, one knob at a time")
     ax.grid(True, which="both", alpha=0.3)
     ax.legend(fontsize=7, loc="lower right")
     fig.tight_layout()
@@ -315,27 +363,37 @@ def plot_quality_vs_time(path: Path, sweep, front) -> None:
 
 
 def plot_time_vs_mesh(path: Path, scaling, exponents) -> None:
+    """Log-log time against triangles for fast and paper: per solve (left, annotated with the
+    solver's success rate, which drives the number of stages) and per evaluation (right)."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, ax = plt.subplots(figsize=(7, 5), dpi=90)
-    for method, style in (("fast", "o-"), ("paper", "s-")):
-        rows = [r for r in scaling if _method_of(r) == method]
-        n = np.array([r.triangles for r in rows], float)
-        t = np.array([r.median_seconds for r in rows])
-        ax.plot(n, t, style, label=f"{method}: t ~ n^{exponents[method]:.2f}")
-        k = exponents[method]
-        c = np.exp(np.mean(np.log(t) - k * np.log(n)))
-        ax.plot(n, c * n**k, ":", color=ax.lines[-1].get_color(), lw=1)
-    ax.set_xscale("log")
-    ax.set_yscale("log")
-    ax.set_xlabel("triangles")
-    ax.set_ylabel("median seconds per solve")
-    ax.set_title("Solve time vs mesh size (numpy backend, 2 cores)")
-    ax.grid(True, which="both", alpha=0.3)
-    ax.legend()
+    fig, axes = plt.subplots(1, 2, figsize=(11, 4.6), dpi=90)
+    for ax, per_eval in zip(axes, (False, True)):
+        for method, style in (("fast", "o-"), ("paper", "s-")):
+            rows = sorted((r for r in scaling if _method_of(r) == method), key=lambda r: r.triangles)
+            n = np.array([r.triangles for r in rows], float)
+            t = np.array([r.seconds_per_evaluation * 1e3 if per_eval else r.median_seconds for r in rows])
+            k = exponents[f"{method} per evaluation" if per_eval else method]
+            (line,) = ax.plot(n, t, style, label=f"{method}: t ~ n^{k:.2f}")
+            c = np.exp(np.mean(np.log(t) - k * np.log(n)))
+            ax.plot(n, c * n**k, ":", color=line.get_color(), lw=1)
+            if not per_eval:
+                for r, x, y in zip(rows, n, t):
+                    ax.annotate(f"{r.success_rate:.0%}", (x, y), fontsize=6.5, color=line.get_color(),
+                                xytext=(3, 3), textcoords="offset points")
+        ax.set_xscale("log")
+        ax.set_yscale("log")
+        ax.set_xlabel("triangles")
+        ax.grid(True, which="both", alpha=0.3)
+        ax.legend(fontsize=8)
+    axes[0].set_ylabel("median seconds per solve")
+    axes[0].set_title("per solve (labels: solver success rate)", fontsize=9)
+    axes[1].set_ylabel("median ms per objective evaluation")
+    axes[1].set_title("per evaluation (solve seconds / evaluations)", fontsize=9)
+    fig.suptitle("Solve time vs mesh size (numpy backend, 2 cores)")
     fig.tight_layout()
     fig.savefig(path)
     plt.close(fig)
@@ -367,11 +425,6 @@ def full_run(out_dir: Path = RESULTS, sweep_seeds: int = SWEEP_SEEDS, scaling_se
     for mesh in meshes or SCALING_MESHES:
         mc = harness.cases(mesh, range(scaling_seeds))
         scaling += run_rows(mc, [DEFAULT, PAPER, BASELINE], mesh, log)
-    exponents = {}
-    for method in ("fast", "paper"):
-        rows = [r for r in scaling if _method_of(r) == method]
-        exponents[method] = fit_exponent([r.triangles for r in rows], [r.median_seconds for r in rows])
-    front = pareto([(r.median_seconds, r.quality) for r in sweep])
     header = {
         "commit": git_state(),
         "machine": f"{platform.processor() or platform.machine()}, {os.cpu_count()} cores, Python {platform.python_version()}",
@@ -381,12 +434,49 @@ def full_run(out_dir: Path = RESULTS, sweep_seeds: int = SWEEP_SEEDS, scaling_se
         "load average (1 min) at start / end": f"{load0:.2f} / {os.getloadavg()[0]:.2f} (other jobs share the 2 cores: times are noisy)",
         "wall time of this run": f"{time.perf_counter() - t0:.0f} s",
     }
+    out = report(out_dir, sweep, scaling, header)
+    log(f"wrote {out_dir / 'accuracy_time.md'} ({header['wall time of this run']})")
+    return out
+
+
+def report(out_dir: Path, sweep, scaling, header: dict) -> dict:
+    """Write the markdown table, the per-case CSV and both plots from the rows of a run."""
+    exponents = scaling_exponents(scaling)
+    front = pareto_rows(sweep)
     write_markdown(out_dir / "accuracy_time.md", sweep, scaling, exponents, front, header)
-    write_cases_csv(out_dir / "accuracy_time_cases.csv", sweep + scaling)
+    write_cases_csv(out_dir / "accuracy_time_cases.csv", sweep, scaling, header)
     plot_quality_vs_time(out_dir / "quality_vs_time.png", sweep, front)
     plot_time_vs_mesh(out_dir / "time_vs_mesh_size.png", scaling, exponents)
-    log(f"wrote {out_dir / 'accuracy_time.md'} ({header['wall time of this run']})")
     return {"sweep": sweep, "scaling": scaling, "exponents": exponents, "front": front}
+
+
+def scaling_exponents(scaling) -> dict:
+    """Fitted exponents of time vs triangles: per solve and per objective evaluation, per method."""
+    out = {}
+    for method in ("fast", "paper"):
+        rows = [r for r in scaling if _method_of(r) == method]
+        n = [r.triangles for r in rows]
+        out[method] = fit_exponent(n, [r.median_seconds for r in rows])
+        out[f"{method} per evaluation"] = fit_exponent(n, [r.seconds_per_evaluation for r in rows])
+    return out
+
+
+def pareto_rows(sweep) -> list:
+    """Indices into ``sweep`` of the Pareto front, leaving out rows equivalent to the default."""
+    default = sweep[0]
+    keep = [i for i, r in enumerate(sweep) if i == 0 or not equivalent(r, default)]
+    front = pareto([(sweep[i].median_seconds, sweep[i].quality) for i in keep])
+    return [keep[i] for i in front]
+
+
+def equivalent(r: Row, ref: Row) -> bool:
+    """Whether ``r`` gave exactly ``ref``'s numbers on every scenario (the knob did nothing here)."""
+    def strip(m):
+        d = m.numbers()
+        d.pop("solver")
+        return d
+
+    return len(r.metrics) == len(ref.metrics) and all(strip(a) == strip(b) for a, b in zip(r.metrics, ref.metrics))
 
 
 def quick_run(loader=None, log=print) -> dict:
@@ -443,7 +533,16 @@ def main(argv=None) -> int:
     ap.add_argument("--scaling-seeds", type=int, default=SCALING_SEEDS)
     ap.add_argument("--meshes", nargs="*", default=None, help="scaling meshes (default: all six)")
     ap.add_argument("--out", type=Path, default=RESULTS)
+    ap.add_argument("--replot", type=Path, default=None, metavar="CSV",
+                    help="rewrite the table and plots from a per-case CSV of an earlier full run (no solving)")
     args = ap.parse_args(argv)
+    if args.replot is not None:
+        header, sweep, scaling = read_cases_csv(args.replot)
+        header["tables and plots rewritten from the per-case CSV (--replot) at"] = git_state()
+        args.out.mkdir(parents=True, exist_ok=True)
+        report(args.out, sweep, scaling, header)
+        print(f"rewrote {args.out / 'accuracy_time.md'} from {args.replot}")
+        return 0
     if args.quick:
         t0 = time.perf_counter()
         results = quick_run()

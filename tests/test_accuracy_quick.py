@@ -17,9 +17,9 @@ ROOT = Path(__file__).resolve().parents[1]
 if str(ROOT) not in sys.path:  # `benchmarks` lives at the repository root
     sys.path.insert(0, str(ROOT))
 
-from benchmarks import accuracy_time, harness
+from benchmarks import accuracy_time, harness  # noqa: E402
 
-from .conftest import mesh_path
+from .conftest import mesh_path  # noqa: E402
 
 #: How much lower the fast method's mean quality may be than the paper method's.
 QUALITY_TOLERANCE = 0.03
@@ -51,7 +51,7 @@ def test_solver_beats_baseline_on_compliance(quick_results, method):
     solver = accuracy_time.summarize(quick_results[method])
     baseline = accuracy_time.summarize(quick_results["baseline"])
     assert solver["compliance"] > baseline["compliance"], (solver, baseline)
-    assert solver["rel_gt_error"] < baseline["rel_gt_error"], (solver, baseline)
+    assert solver["quality"] > baseline["quality"], (solver, baseline)
 
 
 def test_quality_floors_hold(quick_results):
