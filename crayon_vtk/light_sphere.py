@@ -81,7 +81,7 @@ class LightSphere:
     def best(self) -> int:
         return int(np.argmax(self.scores))
 
-    def attenuate(self, index: int, width_deg: float = 25.0) -> None:
+    def attenuate(self, index: int, width_deg: float = 40.0) -> None:
         """Damp scores around bin ``index`` so the next pick is not its neighbour."""
         cosang = np.clip(self.directions @ self.directions[index], -1.0, 1.0)
         ang = np.degrees(np.arccos(cosang))

@@ -65,6 +65,7 @@ class SolveOptions:
     prune_intensity: float = 0.01
     stage1_dofs: tuple = DOF_KINDS
     min_gain: float = 5e-4
+    max_deletions_in_a_row: int = 2
 
     def __post_init__(self):
         from .errors import InvalidArgumentError
@@ -75,7 +76,7 @@ class SolveOptions:
             raise InvalidArgumentError(f"visibility must be 'auto', 'off' or 'rays', got {self.visibility!r}")
         if self.aim not in ("hits", "center"):
             raise InvalidArgumentError(f"aim must be 'hits' or 'center', got {self.aim!r}")
-        for name in ("max_new_lights", "n_bins", "n_other", "max_iter", "max_hits"):
+        for name in ("max_new_lights", "n_bins", "n_other", "max_iter", "max_hits", "max_deletions_in_a_row"):
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < 0:
                 raise InvalidArgumentError(f"{name} must be a non-negative integer, got {v!r}")
@@ -293,7 +294,7 @@ def staged_solve(lights, user_dofs, frame, backend, make_sphere, options: SolveO
         """
         report_stage(f"scoring the sphere of lights ({label})", 0.2)
         sphere = make_sphere(rig_)
-        added = attempts = 0
+        added = attempts = deleted_in_a_row = 0
         success, path = False, []
         while added < options.max_new_lights and attempts < options.max_new_lights + 2:
             ratio = sphere.hot_spot_ratio()
@@ -301,16 +302,23 @@ def staged_solve(lights, user_dofs, frame, backend, make_sphere, options: SolveO
                 stages.append(StageReport(f"{label}: hot-spot test", f_, f_, 0, 0.0, False,
                                           f"no clear hot spot (std/max = {ratio:.2f} > K)"))
                 break
-            attempts += 1
             b = sphere.best()
             new = sphere.initial_light(b, aim=options.aim)
             sphere.attenuate(b)
+            trial_rig = rig_ + [new]
+            attempts += 1
             report_stage(f"adding light {added + 1}", 0.2 + 0.7 * attempts / (options.max_new_lights + 2))
             kinds = [enabled_kinds(d, INTENSITY) for d in dofs_] + [set(ALL)]
-            trial, f_new = run_stage(f"{label}: add light at bin {b}", rig_ + [new], kinds, f_)
+            trial, f_new = run_stage(f"{label}: add light at bin {b}", trial_rig, kinds, f_)
             if not f_new < f_ - options.min_gain:
                 stages[-1].note = f"deleted: f did not decrease by min_gain ({options.min_gain})"
+                deleted_in_a_row += 1
+                if deleted_in_a_row >= options.max_deletions_in_a_row:
+                    # the paper's "thrashing" (section 7): add, find f worse, delete, again
+                    stages[-1].note += f"; stopped after {deleted_in_a_row} deletions in a row"
+                    break
                 continue
+            deleted_in_a_row = 0
             rig_, f_ = trial, f_new
             dofs_ = dofs_ + [{k: True for k in DOF_KINDS}]
             stages[-1].accepted = True
