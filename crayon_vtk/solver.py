@@ -37,6 +37,10 @@ class SolveOptions:
         by default direction and cone move too, which darkens a stroke by re-aiming the key
         light with half the change elsewhere (measured on the pelvis: mean far-field change
         0.038 instead of 0.076). ``("position", "intensity")`` is the paper's stage 1.
+    tol : float
+        Relative decrease of f at which L-BFGS-B stops (``"fast"``).
+    cg_gtol : float
+        Gradient norm at which conjugate gradients stop (``"paper"``).
     retain_tolerance : float
         Success also needs the mean |c - t| over V_other to stay below this: the rest of
         the model keeps its look. Moving existing lights (stage 1) is kept outright only
@@ -57,6 +61,7 @@ class SolveOptions:
     aim: str = "hits"
     max_iter: int = 60
     tol: float = 3e-6
+    cg_gtol: float = 1e-5
     softness_schedule: tuple = (0.03, 0.0)
     abs_eps: float = 1e-3
     fd_step: float = 1e-3
@@ -88,7 +93,7 @@ class SolveOptions:
             raise InvalidArgumentError(f"max_hits must be >= 1, got {self.max_hits}")
         if self.n_bins < 6:
             raise InvalidArgumentError(f"n_bins must be >= 6, got {self.n_bins}")
-        for name in ("threshold", "compliance_floor", "compliance_margin", "hot_spot_k", "tol", "abs_eps", "fd_step", "falloff"):
+        for name in ("threshold", "compliance_floor", "compliance_margin", "hot_spot_k", "tol", "cg_gtol", "abs_eps", "fd_step", "falloff"):
             v = getattr(self, name)
             if not isinstance(v, (int, float)) or not np.isfinite(v) or v < 0:
                 raise InvalidArgumentError(f"{name} must be a finite number >= 0, got {v!r}")
@@ -194,7 +199,7 @@ def minimize_stage(objective: Objective, options: SolveOptions, tick=None):
             return paper_gradient(fun, x, fun(x), options.fd_step)
 
         optimize.minimize(fun, x0, jac=jac, method="CG", callback=callback,
-                          options={"maxiter": options.max_iter, "gtol": 1e-5})
+                          options={"maxiter": options.max_iter, "gtol": options.cg_gtol})
         return best[0], best[1]
 
     x = x0
