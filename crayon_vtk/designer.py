@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 from threadpoolctl import threadpool_limits
@@ -35,11 +35,6 @@ class DesignState:
     lights: tuple
     dofs: tuple
     input: tuple = ()  # the strokes that produced it (for repeat_last)
-
-
-@dataclass
-class _Input:
-    strokes: list = field(default_factory=list)
 
 
 def coerce_lights(lights) -> list[Spotlight]:
@@ -468,11 +463,8 @@ class LightDesigner:
         self.pending_strokes = list(last)
         try:
             result = self.solve(progress=progress, **options)
-        finally:
-            if self.pending_strokes:  # rejected or failed: put the user's strokes back
-                self.pending_strokes = saved
-            else:
-                self.pending_strokes = saved
+        finally:  # whatever the outcome, the user's own pending strokes are back
+            self.pending_strokes = saved
         return result
 
     def close(self) -> None:

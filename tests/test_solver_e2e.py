@@ -204,3 +204,13 @@ def test_merge_to_max_lights(pelvis_prepared):
     d.paint(patch(d.prepared, dim_vertex(d)), "bright")
     res = d.solve(max_lights=1)
     assert len(d.lights) == 1 and res.accepted
+
+
+def test_repeat_last_keeps_the_users_pending_strokes(pelvis_prepared):
+    d = cv.LightDesigner(pelvis_prepared, backend="numpy")
+    d.paint(patch(d.prepared, dim_vertex(d)), "bright")
+    d.solve()
+    d.paint([1, 2, 3], "dark")  # a new, unsolved input
+    pending = [(s.pen, s.ids.tolist()) for s in d.pending_strokes]
+    d.repeat_last()
+    assert [(s.pen, s.ids.tolist()) for s in d.pending_strokes] == pending

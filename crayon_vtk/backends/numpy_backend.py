@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..shading import LightArrays, LightGradient, shade
+from ..shading import LightArrays, shade
 from .base import ObjectiveBackend
 
 
@@ -73,7 +73,3 @@ class NumpyBackend(ObjectiveBackend):
 
         _, grad = self._shade(lights, softness, weights=dvalue_dc)
         return sums, grad
-
-
-def zero_gradient(m: int) -> LightGradient:
-    return LightGradient(np.zeros((m, 3)), np.zeros((m, 3)), np.zeros(m), np.zeros(m))
