@@ -35,11 +35,10 @@ def set_scene_lights(plotter, lights) -> list:
     return vtk_lights
 
 
-def camera_matrix(renderer, window_size) -> np.ndarray:
-    """(4, 4) world -> normalised device coordinates for ``renderer``'s active camera."""
+def projection_matrix(camera, window_size) -> np.ndarray:
+    """(4, 4) world -> normalised device coordinates for a ``vtkCamera``."""
     w, h = window_size
-    cam = renderer.GetActiveCamera()
-    m = cam.GetCompositeProjectionTransformMatrix(w / h, -1.0, 1.0)
+    m = camera.GetCompositeProjectionTransformMatrix(w / h, -1.0, 1.0)
     return np.array([[m.GetElement(i, j) for j in range(4)] for i in range(4)])
 
 
@@ -50,7 +49,7 @@ def world_to_display(points, renderer, window_size) -> np.ndarray:
     is in [0, 1] as in VTK's z-buffer.
     """
     w, h = window_size
-    M = camera_matrix(renderer, window_size)
+    M = projection_matrix(renderer.GetActiveCamera(), window_size)
     hom = np.c_[np.asarray(points, dtype=float), np.ones(len(points))] @ M.T
     ndc = hom[:, :3] / hom[:, 3:4]
     return np.c_[(ndc[:, 0] + 1) * 0.5 * w, (ndc[:, 1] + 1) * 0.5 * h, (ndc[:, 2] + 1) * 0.5]
@@ -62,10 +61,7 @@ def display_to_rays(xy, camera, window_size) -> tuple[np.ndarray, np.ndarray]:
     Returns ``(near, far)`` points (n, 3) on the camera's near and far clipping planes.
     """
     w, h = window_size
-    cam = camera
-    m = cam.GetCompositeProjectionTransformMatrix(w / h, -1.0, 1.0)
-    M = np.array([[m.GetElement(i, j) for j in range(4)] for i in range(4)])
-    inv = np.linalg.inv(M)
+    inv = np.linalg.inv(projection_matrix(camera, window_size))
     xy = np.asarray(xy, dtype=float)
     ndc_x = xy[:, 0] / w * 2.0 - 1.0
     ndc_y = xy[:, 1] / h * 2.0 - 1.0
