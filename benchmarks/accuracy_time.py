@@ -30,8 +30,14 @@ RESULTS = Path(__file__).resolve().parent / "results"
 #: Mesh of the knob sweep (29.8k triangles, genus 1, a medical model like the paper's).
 SWEEP_MESH = "pelvis_left_vhf.ply"
 #: Meshes of the method x mesh-size scaling, 5k to 304k triangles.
-SCALING_MESHES = ["sacrum_5k", "sacrum_vhf.ply", "pelvis_left_vhf.ply", "stanford_bunny.ply",
-                  "stanford_armadillo.ply", "mount_st_helens_dem.ply"]
+SCALING_MESHES = [
+    "sacrum_5k",
+    "sacrum_vhf.ply",
+    "pelvis_left_vhf.ply",
+    "stanford_bunny.ply",
+    "stanford_armadillo.ply",
+    "mount_st_helens_dem.ply",
+]
 SWEEP_SEEDS = 10
 SCALING_SEEDS = 6
 
@@ -100,7 +106,9 @@ def sweep_variants(gpu: bool) -> list:
         for v in values:
             out.append(Variant(f"{knob}={v}", knob, v, options={"method": "fast", knob: v}))
     if gpu:
-        out.append(Variant("backend=gpu", "backend", "gpu", backend="gpu", options={"method": "fast"}))
+        out.append(
+            Variant("backend=gpu", "backend", "gpu", backend="gpu", options={"method": "fast"})
+        )
     return out
 
 
@@ -153,8 +161,12 @@ def run_rows(cases, variants, mesh: str, log=print) -> list:
         metrics = [v.run(c) for c in cases]
         rows.append(Row(mesh, tri, v, metrics))
         r = rows[-1]
-        log(f"  {mesh:24s} {v.label:26s} compliance {r.mean('compliance'):.3f}  relGT {r.mean('rel_gt_error'):.3f}  "
-            f"quality {r.quality:.3f}  lights {r.mean('n_lights'):.1f}  median {r.median_seconds:.3f} s")
+        log(
+            f"  {mesh:24s} {v.label:26s} compliance {r.mean('compliance'):.3f}  relGT "
+            f"{r.mean('rel_gt_error'):.3f}  "
+            f"quality {r.quality:.3f}  lights {r.mean('n_lights'):.1f}  median "
+            f"{r.median_seconds:.3f} s"
+        )
     return rows
 
 
@@ -181,12 +193,16 @@ def git_state() -> str:
     root = Path(__file__).resolve().parents[1]
 
     def git(*args):
-        return subprocess.run(["git", "-C", str(root), *args], capture_output=True, text=True, check=False).stdout.strip()
+        return subprocess.run(
+            ["git", "-C", str(root), *args], capture_output=True, text=True, check=False
+        ).stdout.strip()
 
     if os.environ.get("CRAYON_BENCH_COMMIT"):  # a run from an exported snapshot of that commit
         return os.environ["CRAYON_BENCH_COMMIT"]
     commit = git("rev-parse", "--short", "HEAD") or "unknown"
-    dirty = [line[3:] for line in git("status", "--porcelain", "--", "crayon_vtk", "glsl").splitlines()]
+    dirty = [
+        line[3:] for line in git("status", "--porcelain", "--", "crayon_vtk", "glsl").splitlines()
+    ]
     return commit + (f" + uncommitted changes in {', '.join(dirty)}" if dirty else "")
 
 
@@ -194,10 +210,13 @@ def _fmt(x, digits=3) -> str:
     return "n/a" if x is None or (isinstance(x, float) and math.isnan(x)) else f"{x:.{digits}f}"
 
 
-TABLE_HEAD = ("| mesh | triangles | setting | compliance (mean) | min | bright | dark | change outside | "
-              "rel. GT error | quality | Δ quality vs default (± s.e.) | lights | success | evaluations (median) | "
-              "median s | max s | time / paper |\n"
-              "|---|---:|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|")
+TABLE_HEAD = (
+    "| mesh | triangles | setting | compliance (mean) | min | bright | dark | change outside | "
+    "rel. GT error | quality | Δ quality vs default (± s.e.) | lights | success | evaluations "
+    "(median) | "
+    "median s | max s | time / paper |\n"
+    "|---|---:|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|"
+)
 
 
 def paired_delta(r: Row, ref: Row) -> tuple:
@@ -210,16 +229,26 @@ def paired_delta(r: Row, ref: Row) -> tuple:
 def table_line(r: Row, paper_seconds: float, ref: Row) -> str:
     ratio = r.median_seconds / paper_seconds if paper_seconds > 0 else math.nan
     delta, se = paired_delta(r, ref)
-    label = r.variant.label + (" (= default: identical numbers)" if r is not ref and equivalent(r, ref) else "")
+    label = r.variant.label + (
+        " (= default: identical numbers)" if r is not ref and equivalent(r, ref) else ""
+    )
     evals = statistics.median(m.evaluations for m in r.metrics)
-    return (f"| {r.mesh} | {r.triangles} | {label} | {_fmt(r.mean('compliance'))} | {_fmt(r.min_compliance, 2)} | "
-            f"{_fmt(r.mean('compliance_bright'))} | {_fmt(r.mean('compliance_dark'))} | {_fmt(r.mean('change_outside'))} | "
-            f"{_fmt(r.mean('rel_gt_error'))} | {_fmt(r.quality)} | {delta:+.3f} ± {_fmt(se)} | {_fmt(r.mean('n_lights'), 1)} | "
-            f"{r.success_rate:.0%} | {evals:.0f} | {r.median_seconds:.3g} | {r.max_seconds:.3g} | {ratio:.2g}x |")
+    return (
+        f"| {r.mesh} | {r.triangles} | {label} | {_fmt(r.mean('compliance'))} | "
+        f"{_fmt(r.min_compliance, 2)} | "
+        f"{_fmt(r.mean('compliance_bright'))} | {_fmt(r.mean('compliance_dark'))} | "
+        f"{_fmt(r.mean('change_outside'))} | "
+        f"{_fmt(r.mean('rel_gt_error'))} | {_fmt(r.quality)} | {delta:+.3f} ± {_fmt(se)} | "
+        f"{_fmt(r.mean('n_lights'), 1)} | "
+        f"{r.success_rate:.0%} | {evals:.0f} | {r.median_seconds:.3g} | {r.max_seconds:.3g} | "
+        f"{ratio:.2g}x |"
+    )
 
 
 def _paper_seconds(rows) -> float:
-    return next(r.median_seconds for r in rows if r.variant.knob == "method" and r.variant.value == "paper")
+    return next(
+        r.median_seconds for r in rows if r.variant.knob == "method" and r.variant.value == "paper"
+    )
 
 
 def quick_subset(scaling) -> dict:
@@ -235,17 +264,38 @@ def quick_subset(scaling) -> dict:
 def write_markdown(path: Path, sweep, scaling, exponents, front, header: dict) -> None:
     lines = ["# Accuracy vs time (ground-truth harness)", ""]
     lines += [f"- {k}: {v}" for k, v in header.items()]
-    lines += ["", ("Metrics are means over the scenarios except seconds (median and max of the solve). "
-                   "Δ quality vs default = mean over the same scenarios of (this row's quality - the default "
-                   "fast row's quality on that mesh), ± its standard error: differences inside ~2 s.e. are noise. "
-                   "quality = (compliance + 1 - rel. GT error) / 2. time / paper = median seconds over the paper "
-                   "method's median seconds on the same mesh in this run. success = the solver's own verdict "
-                   "(threshold, compliance floor and retain tolerance reached)."), ""]
-    lines += [f"## Knob sweep on {SWEEP_MESH} (one knob at a time from the defaults)", "", TABLE_HEAD]
+    lines += [
+        "",
+        (
+            "Metrics are means over the scenarios except seconds (median and max of the solve). "
+            "Δ quality vs default = mean over the same scenarios of (this row's quality - the "
+            "default "
+            "fast row's quality on that mesh), ± its standard error: differences inside ~2 s.e. "
+            "are noise. "
+            "quality = (compliance + 1 - rel. GT error) / 2. time / paper = median seconds over "
+            "the paper "
+            "method's median seconds on the same mesh in this run. success = the solver's own "
+            "verdict "
+            "(threshold, compliance floor and retain tolerance reached)."
+        ),
+        "",
+    ]
+    lines += [
+        f"## Knob sweep on {SWEEP_MESH} (one knob at a time from the defaults)",
+        "",
+        TABLE_HEAD,
+    ]
     ps, ref = _paper_seconds(sweep), sweep[0]
     lines += [table_line(r, ps, ref) for r in sweep]
-    lines += ["", "Pareto front (quality vs median seconds, knob sweep): " +
-              ", ".join(f"{sweep[i].variant.label} ({sweep[i].median_seconds:.3f} s, {sweep[i].quality:.3f})" for i in front), ""]
+    lines += [
+        "",
+        "Pareto front (quality vs median seconds, knob sweep): "
+        + ", ".join(
+            f"{sweep[i].variant.label} ({sweep[i].median_seconds:.3f} s, {sweep[i].quality:.3f})"
+            for i in front
+        ),
+        "",
+    ]
     lines += ["## Method x mesh size", "", TABLE_HEAD]
     by_mesh: dict = {}
     for r in scaling:
@@ -253,15 +303,31 @@ def write_markdown(path: Path, sweep, scaling, exponents, front, header: dict) -
     for rows in by_mesh.values():
         ps = _paper_seconds(rows)
         lines += [table_line(r, ps, rows[0]) for r in rows]
-    lines += ["", "Fitted exponent of time vs triangles (t ~ n^k, least squares in log-log over the six meshes): " +
-              ", ".join(f"{m}: k = {k:.2f}" for m, k in exponents.items()) +
-              " (per solve: median seconds; per evaluation: median of seconds / objective evaluations).", ""]
+    lines += [
+        "",
+        "Fitted exponent of time vs triangles (t ~ n^k, least squares in log-log over the six "
+        "meshes): "
+        + ", ".join(f"{m}: k = {k:.2f}" for m, k in exponents.items())
+        + " (per solve: median seconds; per evaluation: median of seconds / objective "
+        "evaluations).",
+        "",
+    ]
     subset = quick_subset(scaling)
     if all(subset.values()):
-        lines += [f"## Quick-mode cases ({', '.join(QUICK_MESHES)}, seeds 0-{QUICK_SEEDS - 1}): where its floors come from", ""]
+        lines += [
+            f"## Quick-mode cases ({', '.join(QUICK_MESHES)}, seeds 0-{QUICK_SEEDS - 1}): where "
+            "its floors come from",
+            "",
+        ]
         lines += [f"- {m}: " + summary_line(summarize(ms)) for m, ms in subset.items()]
-        lines += ["- floors in force: " + ", ".join(f"{m} compliance >= {f['compliance']}, rel. GT error <= {f['rel_gt_error']}"
-                                                 for m, f in FLOORS.items()), ""]
+        lines += [
+            "- floors in force: "
+            + ", ".join(
+                f"{m} compliance >= {f['compliance']}, rel. GT error <= {f['rel_gt_error']}"
+                for m, f in FLOORS.items()
+            ),
+            "",
+        ]
     path.write_text("\n".join(lines) + "\n")
 
 
@@ -283,8 +349,10 @@ def write_cases_csv(path: Path, sweep, scaling, header: dict) -> None:
             for r in rows:
                 for m in r.metrics:
                     vals = [getattr(m, k) for k in metric_fields] + [m.quality]
-                    w.writerow([section, r.mesh, r.triangles, r.variant.label] +
-                               [repr(v) if isinstance(v, float) else v for v in vals])
+                    w.writerow(
+                        [section, r.mesh, r.triangles, r.variant.label]
+                        + [repr(v) if isinstance(v, float) else v for v in vals]
+                    )
 
 
 def read_cases_csv(path: Path):
@@ -332,29 +400,90 @@ def plot_quality_vs_time(path: Path, sweep, front) -> None:
             rows.append(default)
         rows.sort(key=lambda r: _knob_value(r, knob))
         color = next(colors)
-        ax.plot([r.median_seconds for r in rows], [r.quality for r in rows], "-", color=color, lw=1, label=knob)
+        ax.plot(
+            [r.median_seconds for r in rows],
+            [r.quality for r in rows],
+            "-",
+            color=color,
+            lw=1,
+            label=knob,
+        )
         for r in rows:
             if r is default:
                 continue
             se = paired_delta(r, default)[1]
-            ax.errorbar(r.median_seconds, r.quality, yerr=se, fmt="o", color=color, ms=4, capsize=2, lw=0.8)
-            ax.annotate(str(r.variant.value), (r.median_seconds, r.quality), fontsize=6.5, color=color,
-                        xytext=(3, -9), textcoords="offset points")
+            ax.errorbar(
+                r.median_seconds, r.quality, yerr=se, fmt="o", color=color, ms=4, capsize=2, lw=0.8
+            )
+            ax.annotate(
+                str(r.variant.value),
+                (r.median_seconds, r.quality),
+                fontsize=6.5,
+                color=color,
+                xytext=(3, -9),
+                textcoords="offset points",
+            )
     for r in sweep:
         if r.variant.knob in ("method", "backend") and not r.variant.baseline:
-            ax.errorbar(r.median_seconds, r.quality, yerr=paired_delta(r, default)[1], fmt="D", color="k", ms=5, capsize=2)
-            ax.annotate(r.variant.label, (r.median_seconds, r.quality), fontsize=7, xytext=(4, 4), textcoords="offset points")
-    ax.scatter(default.median_seconds, default.quality, marker="*", s=160, c="k", zorder=5, label="defaults")
-    fx, fy = zip(*((sweep[i].median_seconds, sweep[i].quality) for i in front if not sweep[i].variant.baseline))
-    ax.step(fx, fy, where="post", color="gray", lw=1.5, ls="--", label="Pareto front (solver settings)", zorder=2)
+            ax.errorbar(
+                r.median_seconds,
+                r.quality,
+                yerr=paired_delta(r, default)[1],
+                fmt="D",
+                color="k",
+                ms=5,
+                capsize=2,
+            )
+            ax.annotate(
+                r.variant.label,
+                (r.median_seconds, r.quality),
+                fontsize=7,
+                xytext=(4, 4),
+                textcoords="offset points",
+            )
+    ax.scatter(
+        default.median_seconds,
+        default.quality,
+        marker="*",
+        s=160,
+        c="k",
+        zorder=5,
+        label="defaults",
+    )
+    fx, fy = zip(
+        *(
+            (sweep[i].median_seconds, sweep[i].quality)
+            for i in front
+            if not sweep[i].variant.baseline
+        )
+    )
+    ax.step(
+        fx,
+        fy,
+        where="post",
+        color="gray",
+        lw=1.5,
+        ls="--",
+        label="Pareto front (solver settings)",
+        zorder=2,
+    )
     base = next((r for r in sweep if r.variant.baseline), None)
     if base is not None:
-        ax.text(0.01, 0.02, f"closed-form baseline: quality {base.quality:.3f} at {base.median_seconds * 1e3:.2g} ms "
-                "(below the plotted range)", transform=ax.transAxes, fontsize=7.5)
+        ax.text(
+            0.01,
+            0.02,
+            f"closed-form baseline: quality {base.quality:.3f} at {base.median_seconds * 1e3:.2g} "
+            "ms "
+            "(below the plotted range)",
+            transform=ax.transAxes,
+            fontsize=7.5,
+        )
     ax.set_xscale("log")
     ax.set_xlabel("median seconds per solve (log)")
     ax.set_ylabel("quality = (compliance + 1 - rel. GT error) / 2")
-    ax.set_title(f"Accuracy vs time, {SWEEP_MESH}, {len(default.metrics)} hidden rigs, one knob at a time")
+    ax.set_title(
+        f"Accuracy vs time, {SWEEP_MESH}, {len(default.metrics)} hidden rigs, one knob at a time"
+    )
     ax.grid(True, which="both", alpha=0.3)
     ax.legend(fontsize=7, loc="lower right")
     fig.tight_layout()
@@ -373,17 +502,27 @@ def plot_time_vs_mesh(path: Path, scaling, exponents) -> None:
     fig, axes = plt.subplots(1, 2, figsize=(11, 4.6), dpi=90)
     for ax, per_eval in zip(axes, (False, True)):
         for method, style in (("fast", "o-"), ("paper", "s-")):
-            rows = sorted((r for r in scaling if _method_of(r) == method), key=lambda r: r.triangles)
+            rows = sorted(
+                (r for r in scaling if _method_of(r) == method), key=lambda r: r.triangles
+            )
             n = np.array([r.triangles for r in rows], float)
-            t = np.array([r.seconds_per_evaluation * 1e3 if per_eval else r.median_seconds for r in rows])
+            t = np.array(
+                [r.seconds_per_evaluation * 1e3 if per_eval else r.median_seconds for r in rows]
+            )
             k = exponents[f"{method} per evaluation" if per_eval else method]
             (line,) = ax.plot(n, t, style, label=f"{method}: t ~ n^{k:.2f}")
             c = np.exp(np.mean(np.log(t) - k * np.log(n)))
             ax.plot(n, c * n**k, ":", color=line.get_color(), lw=1)
             if not per_eval:
                 for r, x, y in zip(rows, n, t):
-                    ax.annotate(f"{r.success_rate:.0%}", (x, y), fontsize=6.5, color=line.get_color(),
-                                xytext=(3, 3), textcoords="offset points")
+                    ax.annotate(
+                        f"{r.success_rate:.0%}",
+                        (x, y),
+                        fontsize=6.5,
+                        color=line.get_color(),
+                        xytext=(3, 3),
+                        textcoords="offset points",
+                    )
         ax.set_xscale("log")
         ax.set_yscale("log")
         ax.set_xlabel("triangles")
@@ -411,8 +550,13 @@ def _method_of(r: Row) -> str:
 
 
 # -- runs -------------------------------------------------------------------------------------
-def full_run(out_dir: Path = RESULTS, sweep_seeds: int = SWEEP_SEEDS, scaling_seeds: int = SCALING_SEEDS,
-             meshes=None, log=print) -> dict:
+def full_run(
+    out_dir: Path = RESULTS,
+    sweep_seeds: int = SWEEP_SEEDS,
+    scaling_seeds: int = SCALING_SEEDS,
+    meshes=None,
+    log=print,
+) -> dict:
     """The whole sweep; writes the markdown table and both plots into ``out_dir``."""
     out_dir.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
@@ -427,11 +571,16 @@ def full_run(out_dir: Path = RESULTS, sweep_seeds: int = SWEEP_SEEDS, scaling_se
         scaling += run_rows(mc, [DEFAULT, PAPER, BASELINE], mesh, log)
     header = {
         "commit": git_state(),
-        "machine": f"{platform.processor() or platform.machine()}, {os.cpu_count()} cores, Python {platform.python_version()}",
-        "GPU backend": "run (VTK OpenGL pass; here Mesa llvmpipe, i.e. CPU)" if gpu else "not available: rows left out",
-        "scenarios": f"{sweep_seeds} seeds on the sweep mesh, {scaling_seeds} per mesh in the scaling; "
-                     "seed s hides the default light moved plus s mod 3 extra spotlights",
-        "load average (1 min) at start / end": f"{load0:.2f} / {os.getloadavg()[0]:.2f} (other jobs share the 2 cores: times are noisy)",
+        "machine": f"{platform.processor() or platform.machine()}, {os.cpu_count()} cores, "
+        f"Python {platform.python_version()}",
+        "GPU backend": "run (VTK OpenGL pass; here Mesa llvmpipe, i.e. CPU)"
+        if gpu
+        else "not available: rows left out",
+        "scenarios": f"{sweep_seeds} seeds on the sweep mesh, "
+        f"{scaling_seeds} per mesh in the scaling; "
+        "seed s hides the default light moved plus s mod 3 extra spotlights",
+        "load average (1 min) at start / end": f"{load0:.2f} / {os.getloadavg()[0]:.2f} "
+        "(other jobs share the 2 cores: times are noisy)",
         "wall time of this run": f"{time.perf_counter() - t0:.0f} s",
     }
     out = report(out_dir, sweep, scaling, header)
@@ -470,13 +619,16 @@ def pareto_rows(sweep) -> list:
 
 
 def equivalent(r: Row, ref: Row) -> bool:
-    """Whether ``r`` gave exactly ``ref``'s numbers on every scenario (the knob did nothing here)."""
+    """Whether ``r`` gave exactly ``ref``'s numbers on every scenario (the knob did nothing)."""
+
     def strip(m):
         d = m.numbers()
         d.pop("solver")
         return d
 
-    return len(r.metrics) == len(ref.metrics) and all(strip(a) == strip(b) for a, b in zip(r.metrics, ref.metrics))
+    return len(r.metrics) == len(ref.metrics) and all(
+        strip(a) == strip(b) for a, b in zip(r.metrics, ref.metrics)
+    )
 
 
 def quick_run(loader=None, log=print) -> dict:
@@ -510,31 +662,48 @@ def summarize(metrics) -> dict:
 
 
 def summary_line(s: dict) -> str:
-    return (f"compliance {s['compliance']:.3f}  rel GT error {s['rel_gt_error']:.3f}  change outside "
-            f"{s['change_outside']:.3f}  quality {s['quality']:.3f}  lights {s['n_lights']:.1f}  median {s['median_seconds']:.3f} s")
+    return (
+        f"compliance {s['compliance']:.3f}  rel GT error {s['rel_gt_error']:.3f}  change outside "
+        f"{s['change_outside']:.3f}  quality {s['quality']:.3f}  lights {s['n_lights']:.1f}  "
+        f"median {s['median_seconds']:.3f} s"
+    )
 
 
 def check_floors(results: dict) -> list:
-    """Messages for every quality floor in :data:`FLOORS` that ``results`` break (empty: all hold)."""
+    """Messages for every floor in :data:`FLOORS` that ``results`` break (empty: all hold)."""
     broken = []
     for method, floor in FLOORS.items():
         s = summarize(results[method])
         if s["compliance"] < floor["compliance"]:
-            broken.append(f"{method}: mean compliance {s['compliance']:.3f} < floor {floor['compliance']:.3f}")
+            broken.append(
+                f"{method}: mean compliance {s['compliance']:.3f} < floor {floor['compliance']:.3f}"
+            )
         if s["rel_gt_error"] > floor["rel_gt_error"]:
-            broken.append(f"{method}: mean relative GT error {s['rel_gt_error']:.3f} > ceiling {floor['rel_gt_error']:.3f}")
+            broken.append(
+                f"{method}: mean relative GT error {s['rel_gt_error']:.3f} > ceiling "
+                f"{floor['rel_gt_error']:.3f}"
+            )
     return broken
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--quick", action="store_true", help="CI mode: few scenarios, assert the quality floors")
+    ap = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
+    ap.add_argument(
+        "--quick", action="store_true", help="CI mode: few scenarios, assert the quality floors"
+    )
     ap.add_argument("--sweep-seeds", type=int, default=SWEEP_SEEDS)
     ap.add_argument("--scaling-seeds", type=int, default=SCALING_SEEDS)
     ap.add_argument("--meshes", nargs="*", default=None, help="scaling meshes (default: all six)")
     ap.add_argument("--out", type=Path, default=RESULTS)
-    ap.add_argument("--replot", type=Path, default=None, metavar="CSV",
-                    help="rewrite the table and plots from a per-case CSV of an earlier full run (no solving)")
+    ap.add_argument(
+        "--replot",
+        type=Path,
+        default=None,
+        metavar="CSV",
+        help="rewrite the table and plots from a per-case CSV of an earlier full run (no solving)",
+    )
     args = ap.parse_args(argv)
     if args.replot is not None:
         header, sweep, scaling = read_cases_csv(args.replot)
@@ -547,12 +716,20 @@ def main(argv=None) -> int:
         t0 = time.perf_counter()
         results = quick_run()
         broken = check_floors(results)
-        print(f"quick mode: {sum(len(v) for v in results.values())} solves in {time.perf_counter() - t0:.1f} s")
+        print(
+            f"quick mode: {sum(len(v) for v in results.values())} solves in "
+            f"{time.perf_counter() - t0:.1f} s"
+        )
         if broken:
             print("QUALITY FLOOR BROKEN:\n  " + "\n  ".join(broken), file=sys.stderr)
             return 1
-        print("all quality floors hold: " + ", ".join(f"{m} compliance >= {f['compliance']}, rel GT error <= "
-                                                      f"{f['rel_gt_error']}" for m, f in FLOORS.items()))
+        print(
+            "all quality floors hold: "
+            + ", ".join(
+                f"{m} compliance >= {f['compliance']}, rel GT error <= {f['rel_gt_error']}"
+                for m, f in FLOORS.items()
+            )
+        )
         return 0
     full_run(args.out, args.sweep_seeds, args.scaling_seeds, args.meshes)
     return 0

@@ -43,7 +43,9 @@ def stroke_light(points: np.ndarray, normals: np.ndarray, distance: float) -> cv
     to_pts /= np.linalg.norm(to_pts, axis=1, keepdims=True)
     spread = np.degrees(np.arccos(np.clip(to_pts @ -n, -1.0, 1.0))).max()
     cone = float(np.clip(CONE_SCALE * spread + CONE_PAD, 1.0, 89.0))
-    return cv.Spotlight(position=position, focal_point=centroid, intensity=BRIGHT_INTENSITY, cone_angle=cone)
+    return cv.Spotlight(
+        position=position, focal_point=centroid, intensity=BRIGHT_INTENSITY, cone_angle=cone
+    )
 
 
 def baseline_lights(prepared, lights, patches) -> list:
@@ -71,10 +73,12 @@ def baseline_lights(prepared, lights, patches) -> list:
     """
     patches = list(patches)
     n_dark = sum(p.pen == "dark" for p in patches)
-    factor = DARK_FACTOR ** n_dark
+    factor = DARK_FACTOR**n_dark
     rig = [s.replace(intensity=s.intensity * factor) for s in lights]
     for p in patches:
         if p.pen == "bright":
             ids = np.asarray(p.ids)
-            rig.append(stroke_light(prepared.points[ids], prepared.normals[ids], prepared.sphere_radius))
+            rig.append(
+                stroke_light(prepared.points[ids], prepared.normals[ids], prepared.sphere_radius)
+            )
     return rig

@@ -42,8 +42,16 @@ def sphere_problem(n: int, seed: int = 0) -> Problem:
     groups = (rng.uniform(size=n) >= 0.2).astype(int)
     n_hit = max(int(np.sum(groups == 0)), 1)
     weights = np.where(groups == 0, 0.7 / n_hit, 0.1 / max(n - n_hit, 1))
-    return Problem(0.5 * normals, normals, rng.uniform(size=n), weights, groups, MATERIAL,
-                   np.array([1.2, 1.0, 0.9]), EFFECTS)
+    return Problem(
+        0.5 * normals,
+        normals,
+        rng.uniform(size=n),
+        weights,
+        groups,
+        MATERIAL,
+        np.array([1.2, 1.0, 0.9]),
+        EFFECTS,
+    )
 
 
 def sphere_rig(m: int = N_LIGHTS, seed: int = 1) -> LightArrays:
@@ -54,8 +62,15 @@ def sphere_rig(m: int = N_LIGHTS, seed: int = 1) -> LightArrays:
     aim = 0.1 * rng.normal(size=(m, 3)) - pos
     aim /= np.linalg.norm(aim, axis=1, keepdims=True)
     cone = np.radians(rng.uniform(20.0, 45.0, m))
-    return LightArrays(pos, aim, rng.uniform(0.3, 0.7, m), cone, rng.uniform(0.0, 2.0, m),
-                       np.tile([1.0, 0.0, 0.0], (m, 1)), np.ones(m, bool))
+    return LightArrays(
+        pos,
+        aim,
+        rng.uniform(0.3, 0.7, m),
+        cone,
+        rng.uniform(0.0, 2.0, m),
+        np.tile([1.0, 0.0, 0.0], (m, 1)),
+        np.ones(m, bool),
+    )
 
 
 def median_seconds(fn, repeats: int, budget_s: float = 3.0) -> float:
@@ -76,11 +91,15 @@ def time_evaluations(gpu, n: int, repeats: int, with_grad: bool = True) -> dict:
     ref.set_problem(problem)
     gpu.set_problem(problem)
     gpu.data_terms(lights)  # compile/warm up outside the timing
-    row = {"n": n,
-           "gpu": median_seconds(lambda: gpu.data_terms(lights), 3 * repeats),
-           "numpy": median_seconds(lambda: ref.data_terms(lights), repeats)}
+    row = {
+        "n": n,
+        "gpu": median_seconds(lambda: gpu.data_terms(lights), 3 * repeats),
+        "numpy": median_seconds(lambda: ref.data_terms(lights), repeats),
+    }
     if with_grad:
-        row["numpy_grad"] = median_seconds(lambda: ref.data_terms_and_grad(lights, 0.0, 0.0), repeats)
+        row["numpy_grad"] = median_seconds(
+            lambda: ref.data_terms_and_grad(lights, 0.0, 0.0), repeats
+        )
     want, got = ref.data_terms(lights), gpu.data_terms(lights)
     row["rel_diff"] = float(np.max(np.abs(got / want - 1.0)))
     return row
@@ -113,11 +132,15 @@ def paint_dim_patch(designer, radius_frac: float = 0.06) -> None:
     view /= np.linalg.norm(view)
     front = pm.normals @ view > 0.3
     seed_vertex = np.flatnonzero(front & (c < np.percentile(c[front], 30)))[0]
-    ids = np.flatnonzero(np.linalg.norm(pm.points - pm.points[seed_vertex], axis=1) < radius_frac * pm.diagonal)
+    ids = np.flatnonzero(
+        np.linalg.norm(pm.points - pm.points[seed_vertex], axis=1) < radius_frac * pm.diagonal
+    )
     designer.paint(ids, "bright")
 
 
-def full_solve_seconds(prepared, backend: str, repeats: int = 3, seed: int = 0, **solve_options) -> dict | None:
+def full_solve_seconds(
+    prepared, backend: str, repeats: int = 3, seed: int = 0, **solve_options
+) -> dict | None:
     """Median seconds of ``LightDesigner(prepared, backend=...).solve(**solve_options)``.
 
     One untimed warm-up solve first (it fills the mesh's cached edges and kd-tree); then the
@@ -145,8 +168,15 @@ def full_solve_seconds(prepared, backend: str, repeats: int = 3, seed: int = 0, 
         problem = getattr(getattr(d, "_backend_obj", None), "problem", None)
         getattr(d, "close", lambda: None)()  # release the GPU backend's GL objects
         if k > 0:
-            runs.append(dict(seconds=seconds, f=res.objective, evaluations=res.evaluations,
-                             sample=None if problem is None else problem.n, backend=res.backend))
+            runs.append(
+                dict(
+                    seconds=seconds,
+                    f=res.objective,
+                    evaluations=res.evaluations,
+                    sample=None if problem is None else problem.n,
+                    backend=res.backend,
+                )
+            )
     return sorted(runs, key=lambda r: r["seconds"])[len(runs) // 2]
 
 
@@ -157,8 +187,15 @@ def same_quality(gpu: dict, ref: dict, rel: float = 0.1) -> bool:
 
 def solve_crossover(pairs: list[tuple[dict, dict]]) -> int | None:
     """Smallest measured sample size from which GPU solves are faster at equal quality."""
-    rows = [{"n": ref["sample"], "numpy": ref["seconds"],
-             "gpu": gpu["seconds"] if same_quality(gpu, ref) else None} for ref, gpu in pairs if ref and gpu]
+    rows = [
+        {
+            "n": ref["sample"],
+            "numpy": ref["seconds"],
+            "gpu": gpu["seconds"] if same_quality(gpu, ref) else None,
+        }
+        for ref, gpu in pairs
+        if ref and gpu
+    ]
     return crossover(rows)
 
 
@@ -178,26 +215,36 @@ def _solve_cell(r):
 
 
 def _eval_table(rows, solves) -> list[str]:
-    lines = ["| vertices | GPU ms/eval | numpy ms/eval | numpy / GPU | numpy value+grad ms | GPU vs numpy rel. diff |"
-             " full solve numpy | full solve GPU |",
-             "|---:|---:|---:|---:|---:|---:|---|---|"]
+    lines = [
+        "| vertices | GPU ms/eval | numpy ms/eval | numpy / GPU | numpy value+grad ms | GPU vs "
+        "numpy rel. diff |"
+        " full solve numpy | full solve GPU |",
+        "|---:|---:|---:|---:|---:|---:|---|---|",
+    ]
     for row in rows:
         sn, sg = solves.get(row["n"], (None, None))
         sample = next((r["sample"] for r in (sn, sg) if r and r.get("sample")), None)
         vert = f"{row['n']:,}" + (f" (solve sample {sample:,})" if sample else "")
         lines.append(
-            f"| {vert} | {_ms(row['gpu'])} | {_ms(row['numpy'])} | {row['numpy'] / row['gpu']:.1f}x | "
-            f"{_ms(row.get('numpy_grad'))} | {row['rel_diff']:.1e} | {_solve_cell(sn)} | {_solve_cell(sg)} |")
+            f"| {vert} | {_ms(row['gpu'])} | {_ms(row['numpy'])} | "
+            f"{row['numpy'] / row['gpu']:.1f}x | "
+            f"{_ms(row.get('numpy_grad'))} | {row['rel_diff']:.1e} | {_solve_cell(sn)} | "
+            f"{_solve_cell(sg)} |"
+        )
     return lines
 
 
 def _sweep_table(sweep) -> list[str]:
-    lines = ["| solve sample (hits + V_other) | numpy solve | GPU solve | GPU same f (within 10%) |",
-             "|---:|---|---|---|"]
+    lines = [
+        "| solve sample (hits + V_other) | numpy solve | GPU solve | GPU same f (within 10%) |",
+        "|---:|---|---|---|",
+    ]
     for ref, gpu in sweep:
         if ref and gpu:
-            lines.append(f"| {ref['sample']:,} | {_solve_cell(ref)} | {_solve_cell(gpu)} | "
-                         f"{'yes' if same_quality(gpu, ref) else 'no'} |")
+            lines.append(
+                f"| {ref['sample']:,} | {_solve_cell(ref)} | {_solve_cell(gpu)} | "
+                f"{'yes' if same_quality(gpu, ref) else 'no'} |"
+            )
     return lines
 
 
@@ -206,36 +253,58 @@ def report(rows, small_rows, solves, sweep, device: str) -> str:
 
     x_eval = crossover(small_rows + rows)
     x_solve = solve_crossover(list(solves.values()) + sweep)
-    lines = [
-        "# Objective backends: GPU shader pass vs numpy",
-        "",
-        f"Machine: {platform.machine()}, {os.cpu_count()} cores (load average at the end "
-        f"{os.getloadavg()[0]:.1f}: other jobs share the CPU); GL: {device}. {N_LIGHTS} spotlights (specular + cones), "
-        "synthetic sphere vertices (20% hit), medians over repeats, all in one run "
-        "(`python -m benchmarks.bench_backends`).",
-        "",
-        "## Seconds per objective evaluation", "",
-    ] + _eval_table(rows, solves) + [
-        "",
-        "Full solve: `LightDesigner(sphere, backend=...).solve()` after one bright stroke (a 6%-of-diagonal patch); "
-        "the problem the backend sees is the hit vertices plus the V_other sample, not the whole mesh.",
-        "",
-        "## Crossover sweep, per evaluation", "",
-        "| vertices | GPU ms/eval | numpy ms/eval | numpy value+grad ms |", "|---:|---:|---:|---:|",
-    ] + [f"| {r['n']:,} | {_ms(r['gpu'])} | {_ms(r['numpy'])} | {_ms(r.get('numpy_grad'))} |" for r in small_rows]
+    lines = (
+        [
+            "# Objective backends: GPU shader pass vs numpy",
+            "",
+            f"Machine: {platform.machine()}, {os.cpu_count()} cores (load average at the end "
+            f"{os.getloadavg()[0]:.1f}: other jobs share the CPU); GL: {device}. {N_LIGHTS} "
+            "spotlights (specular + cones), "
+            "synthetic sphere vertices (20% hit), medians over repeats, all in one run "
+            "(`python -m benchmarks.bench_backends`).",
+            "",
+            "## Seconds per objective evaluation",
+            "",
+        ]
+        + _eval_table(rows, solves)
+        + [
+            "",
+            "Full solve: `LightDesigner(sphere, backend=...).solve()` after one bright stroke (a "
+            "6%-of-diagonal patch); "
+            "the problem the backend sees is the hit vertices plus the V_other sample, not the "
+            "whole mesh.",
+            "",
+            "## Crossover sweep, per evaluation",
+            "",
+            "| vertices | GPU ms/eval | numpy ms/eval | numpy value+grad ms |",
+            "|---:|---:|---:|---:|",
+        ]
+        + [
+            f"| {r['n']:,} | {_ms(r['gpu'])} | {_ms(r['numpy'])} | {_ms(r.get('numpy_grad'))} |"
+            for r in small_rows
+        ]
+    )
     if sweep:
-        lines += ["", f"## Full-solve sweep ({SWEEP_MESH:,}-vertex sphere, `solve(n_other=...)` varied)", ""]
+        lines += [
+            "",
+            f"## Full-solve sweep ({SWEEP_MESH:,}-vertex sphere, `solve(n_other=...)` varied)",
+            "",
+        ]
         lines += _sweep_table(sweep)
     lines += [
         "",
         "## Crossovers",
         "",
-        f"- per evaluation: the GPU pass is faster from {x_eval:,} vertices on" if x_eval else
-        "- per evaluation: the GPU pass was never faster at every larger measured size",
-        f"- full solve at equal quality: the GPU backend is faster from a {x_solve:,}-vertex sample on" if x_solve else
-        "- full solve at equal quality: the GPU backend was not faster at any measured sample size "
+        f"- per evaluation: the GPU pass is faster from {x_eval:,} vertices on"
+        if x_eval
+        else "- per evaluation: the GPU pass was never faster at every larger measured size",
+        f"- full solve at equal quality: the GPU backend is faster from a {x_solve:,}-vertex "
+        "sample on"
+        if x_solve
+        else "- full solve at equal quality: the GPU backend was not faster at any measured "
+        "sample size "
         "(the solver uses analytic gradients with numpy and finite differences with the GPU pass)",
-        f"- `make_backend(\"auto\", n)` picks the GPU from n >= {GPU_CROSSOVER_VERTICES:,} "
+        f'- `make_backend("auto", n)` picks the GPU from n >= {GPU_CROSSOVER_VERTICES:,} '
         "(`crayon_vtk.backends.GPU_CROSSOVER_VERTICES`)",
     ]
     return "\n".join(lines) + "\n"
@@ -264,12 +333,22 @@ def main(argv=None) -> int:
         for n in args.sizes:
             prepared = cv.PreparedMesh(sphere_mesh(n))
             solves[n] = (full_solve_seconds(prepared, "numpy"), full_solve_seconds(prepared, "gpu"))
-            print(f"{n}: solve numpy {_solve_cell(solves[n][0])}; gpu {_solve_cell(solves[n][1])}", flush=True)
+            print(
+                f"{n}: solve numpy {_solve_cell(solves[n][0])}; gpu {_solve_cell(solves[n][1])}",
+                flush=True,
+            )
             if n == SWEEP_MESH:
                 for n_other in SWEEP_N_OTHER:
-                    pair = tuple(full_solve_seconds(prepared, b, repeats=1, n_other=n_other) for b in ("numpy", "gpu"))
+                    pair = tuple(
+                        full_solve_seconds(prepared, b, repeats=1, n_other=n_other)
+                        for b in ("numpy", "gpu")
+                    )
                     sweep.append(pair)
-                    print(f"  n_other {n_other}: numpy {_solve_cell(pair[0])}; gpu {_solve_cell(pair[1])}", flush=True)
+                    print(
+                        f"  n_other {n_other}: numpy {_solve_cell(pair[0])}; gpu "
+                        f"{_solve_cell(pair[1])}",
+                        flush=True,
+                    )
     text = report(rows, small_rows, solves, sweep, device)
     RESULTS.parent.mkdir(parents=True, exist_ok=True)
     RESULTS.write_text(text)

@@ -28,9 +28,17 @@ def time_solves(mesh_name: str, method: str, repeats: int, backend: str = "numpy
             scripted_inputs(d, kind, seed)
             t = time.perf_counter()
             res = d.solve(method=method)
-            rows.append(dict(kind=kind, seconds=time.perf_counter() - t, f=res.objective, added=res.added,
-                             success=res.success, evaluations=res.evaluations,
-                             compliance=min(v for k, v in res.compliance.items() if k in ("bright", "dark"))))
+            rows.append(
+                dict(
+                    kind=kind,
+                    seconds=time.perf_counter() - t,
+                    f=res.objective,
+                    added=res.added,
+                    success=res.success,
+                    evaluations=res.evaluations,
+                    compliance=min(v for k, v in res.compliance.items() if k in ("bright", "dark")),
+                )
+            )
     return prepared, rows
 
 
@@ -39,8 +47,11 @@ def main(argv=None) -> int:
     ap.add_argument("--repeats", type=int, default=5)
     ap.add_argument("--meshes", nargs="*", default=MESHES)
     args = ap.parse_args(argv)
-    lines = ["| mesh | triangles | method | median s/solve | max s | median f | success | min compliance (median) | lights added (mean) | evals (median) |",
-             "|---|---:|---|---:|---:|---:|---:|---:|---:|---:|"]
+    lines = [
+        "| mesh | triangles | method | median s/solve | max s | median f | success | min "
+        "compliance (median) | lights added (mean) | evals (median) |",
+        "|---|---:|---|---:|---:|---:|---:|---:|---:|---:|",
+    ]
     ratios = []
     for name in args.meshes:
         medians = {}
@@ -50,13 +61,30 @@ def main(argv=None) -> int:
             medians[method] = statistics.median(secs)
             lines.append(
                 f"| {name} | {pm.n_faces} | {method} | {medians[method]:.3f} | {max(secs):.3f} | "
-                f"{statistics.median(r['f'] for r in rows):.4f} | {sum(r['success'] for r in rows)}/{len(rows)} | "
-                f"{statistics.median(r['compliance'] for r in rows):.2f} | {statistics.mean(r['added'] for r in rows):.1f} | "
-                f"{statistics.median(r['evaluations'] for r in rows):.0f} |")
+                f"{statistics.median(r['f'] for r in rows):.4f} | "
+                f"{sum(r['success'] for r in rows)}/{len(rows)} | "
+                f"{statistics.median(r['compliance'] for r in rows):.2f} | "
+                f"{statistics.mean(r['added'] for r in rows):.1f} | "
+                f"{statistics.median(r['evaluations'] for r in rows):.0f} |"
+            )
             print(lines[-1], flush=True)
-        ratios.append(f"- {name}: paper / fast median time = {medians['paper'] / medians['fast']:.1f}x")
-    text = "\n".join(["# Solver timing (numpy backend, 2-core machine)", "",
-                      f"Scenarios: {', '.join(KINDS)} x {args.repeats} seeds per mesh.", ""] + lines + [""] + ratios) + "\n"
+        ratios.append(
+            f"- {name}: paper / fast median time = {medians['paper'] / medians['fast']:.1f}x"
+        )
+    text = (
+        "\n".join(
+            [
+                "# Solver timing (numpy backend, 2-core machine)",
+                "",
+                f"Scenarios: {', '.join(KINDS)} x {args.repeats} seeds per mesh.",
+                "",
+            ]
+            + lines
+            + [""]
+            + ratios
+        )
+        + "\n"
+    )
     out = Path(__file__).parent / "results" / "solver.md"
     out.parent.mkdir(exist_ok=True)
     out.write_text(text)

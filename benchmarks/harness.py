@@ -43,7 +43,9 @@ from scipy.sparse import csgraph
 import crayon_vtk as cv
 
 #: Folder of the shared real meshes (never copied into the repository).
-MESH_DIR = Path(os.environ.get("CRAYON_TEST_MESHES", Path(__file__).resolve().parents[2] / "shared" / "meshes"))
+MESH_DIR = Path(
+    os.environ.get("CRAYON_TEST_MESHES", Path(__file__).resolve().parents[2] / "shared" / "meshes")
+)
 
 #: Decimated variants: name -> (source file, target number of triangles).
 DECIMATED = {"sacrum_5k": ("sacrum_vhf.ply", 5000)}
@@ -91,7 +93,9 @@ def read_mesh(name: str, loader=None) -> pv.PolyData:
         return loader(name)
     path = MESH_DIR / name
     if not path.is_file():
-        raise FileNotFoundError(f"{path} not found: set CRAYON_TEST_MESHES to the shared meshes folder")
+        raise FileNotFoundError(
+            f"{path} not found: set CRAYON_TEST_MESHES to the shared meshes folder"
+        )
     return pv.read(path)
 
 
@@ -159,7 +163,9 @@ class Case:
 
     def designer(self, backend: str = "numpy") -> cv.LightDesigner:
         """A fresh designer at the start lighting with the strokes painted."""
-        d = cv.LightDesigner(self.prepared, lights=self.start_lights, seed=self.scenario.seed, backend=backend)
+        d = cv.LightDesigner(
+            self.prepared, lights=self.start_lights, seed=self.scenario.seed, backend=backend
+        )
         d.eye = self.eye.copy()
         for p in self.patches:
             d.paint(p.ids, pen=p.pen)
@@ -214,8 +220,14 @@ def ground_truth_rig(prepared, default: cv.Spotlight, eye, front, rng, n_extra: 
     for _ in range(n_extra):
         position = center + radius * _random_unit_near(rng, view, 70.0)
         focal = prepared.points[int(rng.choice(front_ids))]
-        rig.append(cv.Spotlight(position=position, focal_point=focal, intensity=float(rng.uniform(0.4, 0.8)),
-                                cone_angle=float(rng.uniform(12.0, 25.0))))
+        rig.append(
+            cv.Spotlight(
+                position=position,
+                focal_point=focal,
+                intensity=float(rng.uniform(0.4, 0.8)),
+                cone_angle=float(rng.uniform(12.0, 25.0)),
+            )
+        )
     return rig
 
 
@@ -227,18 +239,15 @@ def front_facing(prepared, eye) -> np.ndarray:
 
 
 def visible_from(prepared, ids, eye) -> np.ndarray:
-    """(len(ids),) bool: the segment from the vertex (nudged along its normal) to the eye is free."""
-    import vtk
+    """(len(ids),) bool: the segment from the vertex (nudged along its normal) to the eye is
+    free."""
+    from crayon_vtk.raycast import first_hits
 
-    loc = prepared.locator
+    ids = np.asarray(ids, dtype=int)
     eps = 1e-4 * prepared.diagonal
-    t, sub, cell = vtk.mutable(0.0), vtk.mutable(0), vtk.mutable(0)
-    x, pc = [0.0, 0.0, 0.0], [0.0, 0.0, 0.0]
-    out = np.ones(len(ids), bool)
-    for i, v in enumerate(ids):
-        start = prepared.points[v] + eps * prepared.normals[v]
-        out[i] = not loc.IntersectWithLine(start, eye, 0.0, t, x, pc, sub, cell)
-    return out
+    starts = prepared.points[ids] + eps * prepared.normals[ids]
+    cells, _ = first_hits(prepared.locator, starts, np.asarray(eye, dtype=float))
+    return cells < 0
 
 
 def grow_patch(prepared, seed_vertex: int, allowed: np.ndarray, radius: float) -> np.ndarray:
@@ -259,7 +268,9 @@ def grow_patch(prepared, seed_vertex: int, allowed: np.ndarray, radius: float) -
     local[ids] = np.arange(len(ids))
     e = prepared.edges
     inner = e[keep[e[:, 0]] & keep[e[:, 1]]]
-    graph = sparse.coo_matrix((np.ones(len(inner)), (local[inner[:, 0]], local[inner[:, 1]])), shape=(len(ids),) * 2)
+    graph = sparse.coo_matrix(
+        (np.ones(len(inner)), (local[inner[:, 0]], local[inner[:, 1]])), shape=(len(ids),) * 2
+    )
     _, labels = csgraph.connected_components(graph, directed=False)
     return ids[labels == labels[local[seed_vertex]]]
 
@@ -294,7 +305,11 @@ def derive_patches(prepared, c_before, c_gt, eye, front) -> list:
     patches = []
     for pen, sign in (("bright", 1.0), ("dark", -1.0)):
         signed = sign * diff
-        allowed = front & (signed >= PATCH_MARGIN) & ~_near_patches(prepared, patches, PEN_GAP * prepared.diagonal)
+        allowed = (
+            front
+            & (signed >= PATCH_MARGIN)
+            & ~_near_patches(prepared, patches, PEN_GAP * prepared.diagonal)
+        )
         order = np.flatnonzero(allowed & (signed >= SEED_MARGIN))
         order = order[np.argsort(-signed[order], kind="stable")]
         taken = np.zeros(prepared.n_points, bool)
@@ -302,7 +317,9 @@ def derive_patches(prepared, c_before, c_gt, eye, front) -> list:
         for v in order:
             if len(seeds) == MAX_PATCHES_PER_PEN:
                 break
-            if taken[v] or any(np.linalg.norm(prepared.points[v] - prepared.points[s]) < radius for s in seeds):
+            if taken[v] or any(
+                np.linalg.norm(prepared.points[v] - prepared.points[s]) < radius for s in seeds
+            ):
                 continue
             if not visible_from(prepared, [v], eye)[0]:
                 continue
@@ -335,7 +352,9 @@ def make_case(scenario: Scenario, loader=None, max_tries: int = 8) -> Case:
         patches = derive_patches(pm, c_before, c_gt, eye, front)
         if patches:
             return Case(scenario, pm, gt, start, eye, front, c_before, c_gt, patches)
-    raise RuntimeError(f"{scenario.label}: no hidden rig in {max_tries} tries differs enough to paint")
+    raise RuntimeError(
+        f"{scenario.label}: no hidden rig in {max_tries} tries differs enough to paint"
+    )
 
 
 # -- metrics ----------------------------------------------------------------------------------
@@ -400,8 +419,19 @@ def score(case: Case, lights, seconds: float, solver: str, **extra) -> Metrics:
     change = float(np.mean(np.abs(moved[outside]))) if outside.any() else 0.0
     err0 = float(np.mean(np.abs(case.c_before - case.c_gt)))
     rel = float(np.mean(np.abs(c_after - case.c_gt)) / err0) if err0 > 0 else 0.0
-    return Metrics(case.scenario.label, solver, comp, cb, cd, change, rel, len(lights), float(seconds),
-                   n_painted=int(np.count_nonzero(painted)), **extra)
+    return Metrics(
+        case.scenario.label,
+        solver,
+        comp,
+        cb,
+        cd,
+        change,
+        rel,
+        len(lights),
+        float(seconds),
+        n_painted=int(np.count_nonzero(painted)),
+        **extra,
+    )
 
 
 def run_solver(case: Case, backend: str = "numpy", label: str | None = None, **options) -> Metrics:
@@ -423,9 +453,17 @@ def run_solver(case: Case, backend: str = "numpy", label: str | None = None, **o
         res = d.solve(**options)
     finally:
         d.close()
-    return score(case, res.lights, res.seconds, label or options.get("method", "fast"),
-                 success=bool(res.success), accepted=bool(res.accepted), evaluations=int(res.evaluations),
-                 added=int(res.added), removed=int(res.removed))
+    return score(
+        case,
+        res.lights,
+        res.seconds,
+        label or options.get("method", "fast"),
+        success=bool(res.success),
+        accepted=bool(res.accepted),
+        evaluations=int(res.evaluations),
+        added=int(res.added),
+        removed=int(res.removed),
+    )
 
 
 def run_baseline(case: Case) -> Metrics:

@@ -8,13 +8,17 @@ from pathlib import Path
 import numpy as np
 import pyvista as pv
 
-MESH_DIR = Path(os.environ.get("CRAYON_TEST_MESHES", Path(__file__).resolve().parents[2] / "shared" / "meshes"))
+MESH_DIR = Path(
+    os.environ.get("CRAYON_TEST_MESHES", Path(__file__).resolve().parents[2] / "shared" / "meshes")
+)
 
 
 def load_mesh(name: str) -> pv.PolyData:
     path = MESH_DIR / name
     if not path.is_file():
-        raise FileNotFoundError(f"{path} not found: set CRAYON_TEST_MESHES to the shared meshes folder")
+        raise FileNotFoundError(
+            f"{path} not found: set CRAYON_TEST_MESHES to the shared meshes folder"
+        )
     return pv.read(path)
 
 
@@ -45,7 +49,10 @@ def scripted_inputs(designer, kind: str, seed: int = 0):
         candidates = np.flatnonzero(front & (c > np.percentile(c[front], 70)))
         if kind == "mixed":  # keep the dark patch away from the bright one
             bright_ids = designer.pending_strokes[-1].ids
-            far = np.linalg.norm(pm.points[candidates] - pm.points[bright_ids].mean(axis=0), axis=1) > 0.25 * pm.diagonal
+            far = (
+                np.linalg.norm(pm.points[candidates] - pm.points[bright_ids].mean(axis=0), axis=1)
+                > 0.25 * pm.diagonal
+            )
             candidates = candidates[far] if far.any() else candidates
         v = int(rng.choice(candidates))
         designer.paint(patch(pm, v, 0.06, view), "dark")

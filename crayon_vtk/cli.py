@@ -7,13 +7,20 @@ import sys
 
 
 def main(argv=None) -> int:
-    parser = argparse.ArgumentParser(prog="crayon-vtk", description="Sketch-guided inverse lighting for PyVista/VTK.")
+    parser = argparse.ArgumentParser(
+        prog="crayon-vtk", description="Sketch-guided inverse lighting for PyVista/VTK."
+    )
     sub = parser.add_subparsers(dest="command", required=True)
-    demo = sub.add_parser("demo", help="scripted strokes on the embedded mesh, solved headless; writes images and lights")
+    demo = sub.add_parser(
+        "demo",
+        help="scripted strokes on the embedded mesh, solved headless; writes images and lights",
+    )
     demo.add_argument("--mesh", help="a mesh file instead of the embedded frog skeleton")
     demo.add_argument("--out", default="crayon-demo", help="output folder (default: crayon-demo)")
     demo.add_argument("--method", choices=("fast", "paper"), default="fast")
-    demo.add_argument("--show", action="store_true", help="open a window with the result afterwards")
+    demo.add_argument(
+        "--show", action="store_true", help="open a window with the result afterwards"
+    )
     view = sub.add_parser("view", help="open the Qt viewer (needs the 'qt' extra and a display)")
     view.add_argument("mesh", nargs="?", help="mesh file (default: the embedded frog skeleton)")
     args = parser.parse_args(argv)

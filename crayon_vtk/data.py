@@ -28,7 +28,9 @@ def frog_skeleton(target_faces: int = 40_000) -> pv.PolyData:
     volume = examples.load_frog_tissues()
     nx, ny, nz = volume.dimensions
     sub = volume.extract_subset((0, nx - 1, 0, ny - 1, 0, nz - 1), rate=(2, 2, 1))
-    sub.point_data["skeleton"] = (np.asarray(sub.active_scalars) == SKELETON_LABEL).astype(np.float32)
+    sub.point_data["skeleton"] = (np.asarray(sub.active_scalars) == SKELETON_LABEL).astype(
+        np.float32
+    )
     surface = sub.contour([0.5], scalars="skeleton").connectivity("largest")
     surface = surface.smooth_taubin(n_iter=20)
     if surface.n_cells > target_faces:

@@ -30,24 +30,31 @@ def _view(designer, window_size, lights=None):
 def scripted_strokes(designer, plotter, window_size):
     """A bright stroke over the dimmest visible region and a dark one over the brightest,
     as screen polylines through the same code path as mouse drags."""
+    from .camera import world_to_display
     from .pixel_probe import read_vertex_pixels
-    from .render import world_to_display
 
     pm = designer.prepared
     vp = read_vertex_pixels(plotter, pm.points, pm.normals, plotter.camera.position, pm.faces)
     c = designer.intensities(camera=plotter.camera)
     seen = np.flatnonzero(vp.interior)
-    dim, lit = seen[np.argsort(c[seen])[len(seen) // 10]], seen[np.argsort(c[seen])[-len(seen) // 10]]
+    dim, lit = (
+        seen[np.argsort(c[seen])[len(seen) // 10]],
+        seen[np.argsort(c[seen])[-len(seen) // 10]],
+    )
     out = []
     for vertex, pen in ((dim, "bright"), (lit, "dark")):
         x, y = world_to_display(pm.points[[vertex]], plotter.renderer, window_size)[0, :2]
         xy = np.c_[np.linspace(x - 30, x + 30, 16), y + 6 * np.sin(np.linspace(0, 3 * np.pi, 16))]
-        ids = designer.stroke(xy, camera=plotter.camera, window_size=window_size, pen=pen, radius_px=14)
+        ids = designer.stroke(
+            xy, camera=plotter.camera, window_size=window_size, pen=pen, radius_px=14
+        )
         out.append((pen, ids))
     return out
 
 
-def run_demo(mesh=None, out_dir="crayon-demo", window_size=(480, 480), method="fast", show=False) -> dict:
+def run_demo(
+    mesh=None, out_dir="crayon-demo", window_size=(480, 480), method="fast", show=False
+) -> dict:
     """Run the demo; returns the paths written and the solve result.
 
     Examples
@@ -62,10 +69,17 @@ def run_demo(mesh=None, out_dir="crayon-demo", window_size=(480, 480), method="f
     t0 = time.perf_counter()
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
-    source = "embedded frog skeleton (pyvista examples.load_frog_tissues, label 13)" if mesh is None else str(mesh)
+    source = (
+        "embedded frog skeleton (pyvista examples.load_frog_tissues, label 13)"
+        if mesh is None
+        else str(mesh)
+    )
     designer = LightDesigner(frog_skeleton() if mesh is None else mesh)
-    print(f"mesh: {source}: {designer.prepared.n_faces} triangles, {designer.prepared.n_points} vertices "
-          f"({time.perf_counter() - t0:.2f} s to load and prepare)")
+    print(
+        f"mesh: {source}: {designer.prepared.n_faces} triangles, {designer.prepared.n_points} "
+        "vertices "
+        f"({time.perf_counter() - t0:.2f} s to load and prepare)"
+    )
     before_plot = _view(designer, window_size)
     strokes = scripted_strokes(designer, before_plot, window_size)
     before = before_plot.screenshot(return_img=True)
@@ -84,12 +98,19 @@ def run_demo(mesh=None, out_dir="crayon-demo", window_size=(480, 480), method="f
     before_plot.close()
 
     result = designer.solve(method=method)
-    print(f"solve ({method}, {result.backend} backend): {result.seconds:.3f} s, f {result.history[0]:.4f} -> "
-          f"{result.objective:.4f}, {result.added} light(s) added, {result.removed} removed, "
-          f"effects: {', '.join(result.effects.names())}")
+    print(
+        f"solve ({method}, {result.backend} backend): {result.seconds:.3f} s, f "
+        f"{result.history[0]:.4f} -> "
+        f"{result.objective:.4f}, {result.added} light(s) added, {result.removed} removed, "
+        f"effects: {', '.join(result.effects.names())}"
+    )
     for stage in result.stages:
-        print(f"  stage {stage.name}: f {stage.f_before:.4f} -> {stage.f_after:.4f}, {stage.evaluations} evaluations, "
-              f"{stage.seconds:.3f} s{', kept' if stage.accepted else ''}{' (' + stage.note + ')' if stage.note else ''}")
+        print(
+            f"  stage {stage.name}: f {stage.f_before:.4f} -> {stage.f_after:.4f}, "
+            f"{stage.evaluations} evaluations, "
+            f"{stage.seconds:.3f} "
+            f"s{', kept' if stage.accepted else ''}{' (' + stage.note + ')' if stage.note else ''}"
+        )
     for key, value in result.compliance.items():
         print(f"  compliance {key}: {value:.0%} of painted vertices moved as asked")
     for warning in result.warnings:

@@ -46,7 +46,9 @@ def coerce_lights(lights) -> list[Spotlight]:
     try:
         items = list(lights)
     except TypeError:
-        raise InvalidLightError(f"lights must be a list of Spotlight or vtkLight, got {type(lights).__name__}") from None
+        raise InvalidLightError(
+            f"lights must be a list of Spotlight or vtkLight, got {type(lights).__name__}"
+        ) from None
     out = []
     for item in items:
         if isinstance(item, Spotlight):
@@ -54,7 +56,9 @@ def coerce_lights(lights) -> list[Spotlight]:
         elif hasattr(item, "GetPositional"):
             out.append(Spotlight.from_vtk(item))
         else:
-            raise InvalidLightError(f"lights must be Spotlight or vtkLight objects, got {type(item).__name__}")
+            raise InvalidLightError(
+                f"lights must be Spotlight or vtkLight objects, got {type(item).__name__}"
+            )
     return out
 
 
@@ -63,7 +67,9 @@ def eye_of(camera) -> np.ndarray:
     if hasattr(camera, "camera") and hasattr(camera.camera, "GetPosition"):
         camera = camera.camera
     if not hasattr(camera, "GetPosition"):
-        raise InvalidArgumentError(f"camera must be a pv.Camera or vtkCamera, got {type(camera).__name__}")
+        raise InvalidArgumentError(
+            f"camera must be a pv.Camera or vtkCamera, got {type(camera).__name__}"
+        )
     eye = np.asarray(camera.GetPosition(), dtype=float)
     if not np.all(np.isfinite(eye)):
         raise InvalidArgumentError("camera position is not finite")
@@ -156,8 +162,14 @@ class LightDesigner:
             self._dofs[i][k] = bool(v)
 
     def _check_index(self, i) -> int:
-        if isinstance(i, bool) or not isinstance(i, (int, np.integer)) or not 0 <= i < len(self._lights):
-            raise InvalidArgumentError(f"light index must be in [0, {len(self._lights)}), got {i!r}")
+        if (
+            isinstance(i, bool)
+            or not isinstance(i, (int, np.integer))
+            or not 0 <= i < len(self._lights)
+        ):
+            raise InvalidArgumentError(
+                f"light index must be in [0, {len(self._lights)}), got {i!r}"
+            )
         return int(i)
 
     # -- strokes (paper 3) -----------------------------------------------------------------
@@ -175,7 +187,9 @@ class LightDesigner:
         self.pending_strokes.append(stroke)
         return stroke.ids
 
-    def stroke(self, xy, camera, window_size, pen: str = "bright", radius_px: float = 10.0) -> np.ndarray:
+    def stroke(
+        self, xy, camera, window_size, pen: str = "bright", radius_px: float = 10.0
+    ) -> np.ndarray:
         """Paint along a screen polyline (display pixels, VTK y-up) seen through ``camera``.
 
         Returns the hit vertex ids. Raises :class:`InvalidStrokeError` when the stroke misses
@@ -196,7 +210,9 @@ class LightDesigner:
 
     def effects(self, lights=None) -> Effects:
         """The lighting terms the scene calls for (see :class:`Effects`)."""
-        return Effects.for_scene(self._lights if lights is None else coerce_lights(lights), self.material)
+        return Effects.for_scene(
+            self._lights if lights is None else coerce_lights(lights), self.material
+        )
 
     # -- model ---------------------------------------------------------------------------
     def intensities(self, lights=None, camera=None) -> np.ndarray:
@@ -218,8 +234,12 @@ class LightDesigner:
         pm = self.prepared
         arrays = LightArrays.from_spotlights(rig, self.frame)
         return shade(
-            self.frame.to_local(pm.points), pm.normals, arrays, self.material,
-            self.frame.to_local(eye), Effects.for_scene(rig, self.material),
+            self.frame.to_local(pm.points),
+            pm.normals,
+            arrays,
+            self.material,
+            self.frame.to_local(eye),
+            Effects.for_scene(rig, self.material),
         )
 
     # -- output --------------------------------------------------------------------------
@@ -263,12 +283,19 @@ class LightDesigner:
         """
         unknown = set(options) - set(SolveOptions.__dataclass_fields__)
         if unknown:
-            raise InvalidArgumentError(f"unknown solve option(s) {sorted(unknown)}; see SolveOptions")
+            raise InvalidArgumentError(
+                f"unknown solve option(s) {sorted(unknown)}; see SolveOptions"
+            )
         opts = SolveOptions(**options)
         if not self.pending_strokes:
             raise SolveError("nothing to solve: paint or stroke first")
         strokes = list(self.pending_strokes)
-        snapshot = (list(self._lights), [dict(d) for d in self._dofs], list(self._history), self._cursor)
+        snapshot = (
+            list(self._lights),
+            [dict(d) for d in self._dofs],
+            list(self._history),
+            self._cursor,
+        )
         try:
             # The solve's arrays are small: BLAS threads only add wake-up latency (measured
             # on 2 cores: 0.87 s -> 0.25 s per pelvis solve with one thread).
@@ -292,13 +319,23 @@ class LightDesigner:
         field_ = build_target(current, strokes, pm, falloff=opts.falloff, max_strength=MAX_STRENGTH)
         warnings = []
         if len(field_.conflicts):
-            warnings.append(f"{len(field_.conflicts)} vertices painted both bright and dark: left unchanged, not averaged")
+            warnings.append(
+                f"{len(field_.conflicts)} vertices painted both bright and dark: left unchanged, "
+                "not averaged"
+            )
         if field_.adjacent_conflicts:
-            warnings.append(f"bright and dark strokes touch along {field_.adjacent_conflicts} edges: conflicting input")
+            warnings.append(
+                f"bright and dark strokes touch along {field_.adjacent_conflicts} edges: "
+                "conflicting input"
+            )
         hits = field_.hit_ids
         if len(hits) == 0:
-            raise SolveError("every painted vertex is painted both bright and dark: no consistent target")
-        others = srn_sample(pm.points - pm.center, hits, pm.edges, opts.n_other, rng, exclude=self._past_hits)
+            raise SolveError(
+                "every painted vertex is painted both bright and dark: no consistent target"
+            )
+        others = srn_sample(
+            pm.points - pm.center, hits, pm.edges, opts.n_other, rng, exclude=self._past_hits
+        )
         kept = np.setdiff1d(self._past_hits, hits)  # earlier inputs' results are retained
         other = np.concatenate([others, kept]).astype(int)
         # f_change is a mean over V_h: a seeded subsample estimates it at a cost that does not
@@ -308,14 +345,27 @@ class LightDesigner:
             pick = np.sort(rng.choice(len(hits), size=opts.max_hits, replace=False))
         hit_ids, hit_sign = hits[pick], field_.hit_sign[pick]
         ids = np.concatenate([hit_ids, other])
-        weights = np.concatenate([np.full(len(hit_ids), 0.7 / len(hit_ids)),
-                                  np.full(len(other), 0.1 / max(len(other), 1))])
+        weights = np.concatenate(
+            [
+                np.full(len(hit_ids), 0.7 / len(hit_ids)),
+                np.full(len(other), 0.1 / max(len(other), 1)),
+            ]
+        )
         groups = np.concatenate([np.zeros(len(hit_ids), int), np.ones(len(other), int)])
-        problem = Problem(frame.to_local(pm.points[ids]), pm.normals[ids], field_.target[ids], weights, groups,
-                          self.material, frame.to_local(self.eye), effects)
+        problem = Problem(
+            frame.to_local(pm.points[ids]),
+            pm.normals[ids],
+            field_.target[ids],
+            weights,
+            groups,
+            self.material,
+            frame.to_local(self.eye),
+            effects,
+        )
         backend = self._backend(len(ids))
         backend.set_problem(problem)
         evals0 = backend.evaluations
+
         def make_sphere(rig):
             """Bins scored by the hit vertices and, where ``rig`` left parts of V_other below
             their target (moved lights), by those deficits as implicit bright strokes."""
@@ -328,21 +378,36 @@ class LightDesigner:
                 vis = bin_visibility(pm, hit_ids[sel], opts.n_bins)
             ids_, signs, weights_ = hit_ids[sel], hit_sign[sel], np.ones(len(sel))
             c = np.minimum(backend.intensities(LightArrays.from_spotlights(rig, frame)), 1.0)
-            deficit = (problem.targets - c)[len(hit_ids):]
+            deficit = (problem.targets - c)[len(hit_ids) :]
             low = np.flatnonzero(deficit > 0.05)
             if len(low):
                 ids_ = np.concatenate([ids_, other[low]])
                 signs = np.concatenate([signs, np.ones(len(low))])
-                weights_ = np.concatenate([weights_, np.minimum(deficit[low] / 0.2, 1.5) * len(sel) / max(len(other), 1) * 3])
+                weights_ = np.concatenate(
+                    [
+                        weights_,
+                        np.minimum(deficit[low] / 0.2, 1.5) * len(sel) / max(len(other), 1) * 3,
+                    ]
+                )
                 if vis is not None:
                     vis = np.vstack([vis, np.ones((len(low), vis.shape[1]))])
-            return LightSphere.score(pm.center, pm.sphere_radius, pm.points[ids_], pm.normals[ids_], signs,
-                                     opts.n_bins, vis, weights_)
+            return LightSphere.score(
+                pm.center,
+                pm.sphere_radius,
+                pm.points[ids_],
+                pm.normals[ids_],
+                signs,
+                opts.n_bins,
+                vis,
+                weights_,
+            )
 
         def compliance(rig):
             return self._compliance(rig, strokes, field_, current, opts)
 
-        out = staged_solve(self._lights, self._dofs, frame, backend, make_sphere, opts, compliance, progress)
+        out = staged_solve(
+            self._lights, self._dofs, frame, backend, make_sphere, opts, compliance, progress
+        )
         rig, dofs = out["lights"], out["dofs"]
         removed = out["removed"]
         if opts.max_lights is not None and len(rig) > opts.max_lights:
@@ -354,7 +419,10 @@ class LightDesigner:
         warnings += out["warnings"]
         f0, f = out["history"][0], out["f"]
         accepted = True
-        finite = all(np.all(np.isfinite(np.r_[s.position, s.focal_point, s.intensity, s.cone_angle])) for s in rig)
+        finite = all(
+            np.all(np.isfinite(np.r_[s.position, s.focal_point, s.intensity, s.cone_angle]))
+            for s in rig
+        )
         if not finite or not np.isfinite(f):
             accepted = False
             warnings.append("rejected: the solve produced non-finite values; lights unchanged")
@@ -362,10 +430,21 @@ class LightDesigner:
             accepted = False
             warnings.append("rejected: f did not decrease; lights unchanged")
         result = SolveResult(
-            lights=rig, objective=f, history=out["history"], seconds=0.0, stages=out["stages"],
-            added=out["added"], removed=removed, effects=effects, backend=backend.name, warnings=warnings,
-            success=out["success"] and accepted, compliance=out["compliance"],
-            evaluations=backend.evaluations - evals0, method=opts.method, accepted=accepted,
+            lights=rig,
+            objective=f,
+            history=out["history"],
+            seconds=0.0,
+            stages=out["stages"],
+            added=out["added"],
+            removed=removed,
+            effects=effects,
+            backend=backend.name,
+            warnings=warnings,
+            success=out["success"] and accepted,
+            compliance=out["compliance"],
+            evaluations=backend.evaluations - evals0,
+            method=opts.method,
+            accepted=accepted,
         )
         if accepted:
             self._lights = list(rig)
@@ -383,8 +462,18 @@ class LightDesigner:
         pm = self.prepared
         hits = field_.hit_ids
         arrays = LightArrays.from_spotlights(rig, self.frame)
-        c = np.clip(shade(self.frame.to_local(pm.points[hits]), pm.normals[hits], arrays, self.material,
-                          self.frame.to_local(self.eye), Effects.for_scene(rig, self.material)), 0.0, 1.0)
+        c = np.clip(
+            shade(
+                self.frame.to_local(pm.points[hits]),
+                pm.normals[hits],
+                arrays,
+                self.material,
+                self.frame.to_local(self.eye),
+                Effects.for_scene(rig, self.material),
+            ),
+            0.0,
+            1.0,
+        )
         moved = field_.hit_sign * (c - current[hits])
         asked = np.abs(field_.requested)
         good = np.where(asked > 0.01, moved >= opts.compliance_margin * asked, moved >= -0.01)
@@ -403,8 +492,12 @@ class LightDesigner:
 
     def _backend(self, n_vertices: int):
         # "auto" decides again when the problem outgrows the numpy choice made for a smaller one
-        grown = self.backend == "auto" and self._backend_obj is not None and self._backend_obj.name == "numpy" \
+        grown = (
+            self.backend == "auto"
+            and self._backend_obj is not None
+            and self._backend_obj.name == "numpy"
             and n_vertices > self._backend_size
+        )
         if self._backend_obj is None or grown:
             self._backend_size = n_vertices
             if self.backend == "numpy":
@@ -421,8 +514,10 @@ class LightDesigner:
     def _push_state(self, strokes) -> None:
         if not hasattr(self, "_history"):
             return
-        del self._history[self._cursor + 1:]
-        self._history.append(DesignState(tuple(self._lights), tuple(dict(d) for d in self._dofs), tuple(strokes)))
+        del self._history[self._cursor + 1 :]
+        self._history.append(
+            DesignState(tuple(self._lights), tuple(dict(d) for d in self._dofs), tuple(strokes))
+        )
         self._cursor = len(self._history) - 1
 
     def _restore(self, state: DesignState) -> None:

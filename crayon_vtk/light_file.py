@@ -15,12 +15,20 @@ VERSION = 1
 #: A lights file larger than this is refused unread (a rig is a few hundred bytes a light).
 MAX_FILE_BYTES = 1 << 20
 MAX_LIGHTS = 64
-_LIGHT_KEYS = {"position", "focal_point", "intensity", "cone_angle", "exponent", "attenuation", "color"}
+_LIGHT_KEYS = {
+    "position",
+    "focal_point",
+    "intensity",
+    "cone_angle",
+    "exponent",
+    "attenuation",
+    "color",
+}
 _REQUIRED = {"position", "focal_point", "intensity", "cone_angle"}
 
 
 def lights_to_json(lights, material=None, extra: dict | None = None) -> str:
-    """Serialise spotlights (and optionally the material) to the JSON text :func:`load_lights` reads."""
+    """Spotlights (and optionally the material) as the JSON text :func:`load_lights` reads."""
     doc = {"format": FORMAT, "version": VERSION, "lights": [s.to_dict() for s in lights]}
     if material is not None:
         doc["material"] = material.to_dict()
@@ -54,7 +62,7 @@ def _reject_constant(value):
 
 
 def parse_lights(text: str, source: str = "<string>") -> list[Spotlight]:
-    """Parse and validate a lights JSON document; raise :class:`LightFileError` naming the problem."""
+    """Parse and validate a lights JSON document; :class:`LightFileError` names the problem."""
     try:
         doc = json.loads(text, parse_constant=_reject_constant)
     except LightFileError:
@@ -67,7 +75,9 @@ def parse_lights(text: str, source: str = "<string>") -> list[Spotlight]:
         raise LightFileError(f"{source}: 'format' must be {FORMAT!r}, got {doc.get('format')!r}")
     version = doc.get("version")
     if version != VERSION or isinstance(version, bool):
-        raise LightFileError(f"{source}: unsupported version {version!r} (this build reads version {VERSION})")
+        raise LightFileError(
+            f"{source}: unsupported version {version!r} (this build reads version {VERSION})"
+        )
     entries = doc.get("lights")
     if not isinstance(entries, list):
         raise LightFileError(f"{source}: 'lights' must be a list")

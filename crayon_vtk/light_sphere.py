@@ -43,7 +43,17 @@ class LightSphere:
     contributions: np.ndarray | None = None  # (h, b) what each vertex added to each bin
 
     @classmethod
-    def score(cls, center, radius, hit_points, hit_normals, hit_sign, n_bins=400, visibility=None, weights=None):
+    def score(
+        cls,
+        center,
+        radius,
+        hit_points,
+        hit_normals,
+        hit_sign,
+        n_bins=400,
+        visibility=None,
+        weights=None,
+    ):
         """Score bins from the hit vertices (paper 4.3).
 
         A bright vertex adds ``w * max(0, n.q)`` to a bin and a dark one ``(1 - w)(1 - n.q)``
@@ -64,8 +74,14 @@ class LightSphere:
         contrib = np.where(bright[:, None], w * np.maximum(nq, 0.0), (1.0 - w) * (1.0 - nq))
         if weights is not None:
             contrib = contrib * np.asarray(weights, float)[:, None]
-        return cls(np.asarray(center, float), float(radius), directions, contrib.sum(axis=0),
-                   np.asarray(hit_points, float), contrib)
+        return cls(
+            np.asarray(center, float),
+            float(radius),
+            directions,
+            contrib.sum(axis=0),
+            np.asarray(hit_points, float),
+            contrib,
+        )
 
     def hot_spot_ratio(self) -> float:
         """std / max of the bin scores (paper 4.4: no clear hot spot once it exceeds K).
@@ -98,7 +114,9 @@ class LightSphere:
         """
         position = self.center + self.radius * self.directions[index]
         if aim == "center" or self.points is None:
-            return Spotlight(position=position, focal_point=self.center, intensity=intensity, cone_angle=10.0)
+            return Spotlight(
+                position=position, focal_point=self.center, intensity=intensity, cone_angle=10.0
+            )
         share = self.contributions[:, index]
         hit_points = self.points[share >= 0.5 * share.max()] if share.max() > 0 else self.points
         focal = hit_points.mean(axis=0)

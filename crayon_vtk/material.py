@@ -38,7 +38,9 @@ class Material:
             if isinstance(value, bool) or not isinstance(value, (int, float)):
                 raise InvalidMaterialError(f"material {name} must be a number, got {value!r}")
             if not math.isfinite(value) or value < 0:
-                raise InvalidMaterialError(f"material {name} must be finite and >= 0, got {value!r}")
+                raise InvalidMaterialError(
+                    f"material {name} must be finite and >= 0, got {value!r}"
+                )
             object.__setattr__(self, name, float(value))
         if self.specular_power > 1000:
             raise InvalidMaterialError(f"specular_power must be <= 1000, got {self.specular_power}")
@@ -60,7 +62,9 @@ class Material:
             if unknown:
                 raise InvalidMaterialError(f"unknown material keys: {sorted(unknown)}")
             return cls(**material)
-        raise InvalidMaterialError(f"material must be None, a Material or a dict, got {type(material).__name__}")
+        raise InvalidMaterialError(
+            f"material must be None, a Material or a dict, got {type(material).__name__}"
+        )
 
     def to_dict(self) -> dict:
         return asdict(self)

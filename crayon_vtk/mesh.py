@@ -40,7 +40,9 @@ def _read(source) -> pv.DataSet:
     try:
         return pv.wrap(source)
     except Exception:
-        raise InvalidMeshError(f"expected a pyvista/VTK dataset or a file path, got {type(source).__name__}") from None
+        raise InvalidMeshError(
+            f"expected a pyvista/VTK dataset or a file path, got {type(source).__name__}"
+        ) from None
 
 
 def _triangles(data: pv.DataSet) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -76,7 +78,9 @@ def _clean(points, faces, ids, diagonal):
     # Drop faces with repeated vertices or (relative to the model size) zero area.
     a, b, c = points[faces[:, 0]], points[faces[:, 1]], points[faces[:, 2]]
     doubled_area = np.linalg.norm(np.cross(b - a, c - a), axis=1)
-    keep = (faces[:, 0] != faces[:, 1]) & (faces[:, 1] != faces[:, 2]) & (faces[:, 0] != faces[:, 2])
+    keep = (
+        (faces[:, 0] != faces[:, 1]) & (faces[:, 1] != faces[:, 2]) & (faces[:, 0] != faces[:, 2])
+    )
     keep &= doubled_area > 1e-14 * diagonal**2
     faces = faces[keep]
     if len(faces) == 0:
@@ -177,7 +181,11 @@ class PreparedMesh:
         points, faces, ids = _triangles(data)
         extent = points.max(axis=0) - points.min(axis=0)
         diagonal = float(np.linalg.norm(extent))
-        if not np.isfinite(diagonal) or diagonal == 0.0 or diagonal < 1e-30 * max(1.0, np.abs(points).max()):
+        if (
+            not np.isfinite(diagonal)
+            or diagonal == 0.0
+            or diagonal < 1e-30 * max(1.0, np.abs(points).max())
+        ):
             raise InvalidMeshError("mesh bounds have zero size (all points coincide)")
         points, faces, ids = _clean(points, faces, ids, diagonal)
         faces, self.n_components = _orient(points, faces)
@@ -210,7 +218,7 @@ class PreparedMesh:
         return self.diagonal
 
     def _face_normals(self):
-        # Work relative to the centre: a 1e6 offset would otherwise cost digits in the cross product.
+        # Relative to the centre: a 1e6 offset would otherwise cost digits in the cross product.
         p = self.points - self.center
         a, b, c = p[self.faces[:, 0]], p[self.faces[:, 1]], p[self.faces[:, 2]]
         cross = np.cross(b - a, c - a)
@@ -254,7 +262,9 @@ class PreparedMesh:
         two = np.flatnonzero(counts == 2)
         f1 = faces_of[order[starts[two]]]
         f2 = faces_of[order[starts[two] + 1]]
-        cosang = np.clip(np.einsum("ij,ij->i", self.face_normals[f1], self.face_normals[f2]), -1.0, 1.0)
+        cosang = np.clip(
+            np.einsum("ij,ij->i", self.face_normals[f1], self.face_normals[f2]), -1.0, 1.0
+        )
         increment = np.arccos(cosang) / np.pi
         k = np.full(self.n_points, K_DEFAULT)
         np.add.at(k, edges[two, 0], increment)
@@ -292,7 +302,7 @@ class PreparedMesh:
         return cKDTree(self.points - self.center)
 
     def map_input_ids(self, input_ids) -> np.ndarray:
-        """Prepared vertex ids for input point ids (``-1`` where the point was dropped or merged)."""
+        """Prepared vertex ids for input point ids (``-1`` where the point was dropped/merged)."""
         lookup = np.full(self.n_input_points, -1, dtype=np.int64)
         lookup[self.input_point_ids] = np.arange(self.n_points)
         return lookup[np.asarray(input_ids, dtype=np.int64)]

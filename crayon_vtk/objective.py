@@ -74,10 +74,14 @@ class RigParameters:
                 kinds = set(kinds) - {"position"}
                 p = np.array([1e-9, 0.0, 0.0])
             light = _Light(
-                radius=r, pos_chart=_chart(p), dir_chart=_chart(a),
+                radius=r,
+                pos_chart=_chart(p),
+                dir_chart=_chart(a),
                 angles=np.array([np.pi / 2, 0.0, np.pi / 2, 0.0]),
-                intensity=s.intensity, cone=np.radians(min(s.cone_angle, 180.0)),
-                focal_distance=float(np.linalg.norm(np.subtract(s.focal_point, s.position))), source=s,
+                intensity=s.intensity,
+                cone=np.radians(min(s.cone_angle, 180.0)),
+                focal_distance=float(np.linalg.norm(np.subtract(s.focal_point, s.position))),
+                source=s,
             )
             self.lights.append(light)
             for kind in DOF_KINDS:
@@ -98,8 +102,12 @@ class RigParameters:
         x = np.empty(self.size)
         for i, (j, kind, comp) in enumerate(self.slots):
             L = self.lights[j]
-            x[i] = {"position": L.angles[comp], "direction": L.angles[2 + comp],
-                    "intensity": L.intensity, "cone": L.cone}[kind]
+            x[i] = {
+                "position": L.angles[comp],
+                "direction": L.angles[2 + comp],
+                "intensity": L.intensity,
+                "cone": L.cone,
+            }[kind]
         return x
 
     def bounds(self, intensity=(0.0, 1.0)) -> list[tuple[float, float]]:
@@ -152,8 +160,13 @@ class RigParameters:
         is_spot = np.array([s.is_spot for s in src])
         cone_used = np.where(is_spot, np.clip(cone, *np.radians(CONE_BOUNDS_DEG)), cone)
         arrays = LightArrays(
-            position=np.array(pos), direction=np.array(dirs), intensity=np.maximum(inten, 0.0) * color,
-            cone=cone_used, exponent=np.array([s.exponent for s in src]), attenuation=att, is_spot=is_spot,
+            position=np.array(pos),
+            direction=np.array(dirs),
+            intensity=np.maximum(inten, 0.0) * color,
+            cone=cone_used,
+            exponent=np.array([s.exponent for s in src]),
+            attenuation=att,
+            is_spot=is_spot,
         )
         return arrays, (pieces, color, inten)
 
@@ -179,10 +192,21 @@ class RigParameters:
         _, inten, _ = self._state(x)
         out = []
         for j, L in enumerate(self.lights):
-            pos = self.frame.to_world(arrays.position[j]) if L.radius >= 1e-9 else np.asarray(L.source.position)
+            pos = (
+                self.frame.to_world(arrays.position[j])
+                if L.radius >= 1e-9
+                else np.asarray(L.source.position)
+            )
             focal = pos + arrays.direction[j] * L.focal_distance
             cone = float(np.degrees(arrays.cone[j])) if L.source.is_spot else L.source.cone_angle
-            out.append(L.source.replace(position=pos, focal_point=focal, intensity=float(np.clip(inten[j], 0.0, None)), cone_angle=cone))
+            out.append(
+                L.source.replace(
+                    position=pos,
+                    focal_point=focal,
+                    intensity=float(np.clip(inten[j], 0.0, None)),
+                    cone_angle=cone,
+                )
+            )
         return out
 
 

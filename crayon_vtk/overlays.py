@@ -60,13 +60,19 @@ class LightGlyphs:
         length = GLYPH_LENGTH * diagonal
         for i, light in enumerate(lights):
             arrow = pv.Arrow(
-                start=light.position, direction=light.direction, scale=length,
-                tip_length=0.35, tip_radius=0.12, shaft_radius=0.045,
+                start=light.position,
+                direction=light.direction,
+                scale=length,
+                tip_length=0.35,
+                tip_radius=0.12,
+                shaft_radius=0.045,
             )
             color = HIGHLIGHT_COLOR if i == self.highlighted else GLYPH_COLOR
             actor = _flat_actor(arrow, color)
             actor.SetVisibility(self.visible)
-            self._plotter.add_actor(actor, reset_camera=False, name=f"crayon-light-{i}", render=False)
+            self._plotter.add_actor(
+                actor, reset_camera=False, name=f"crayon-light-{i}", render=False
+            )
             self.actors.append(actor)
 
     def highlight(self, index: int | None) -> None:
@@ -106,7 +112,9 @@ class StrokeMarks:
         self.clear_trail()
         poly = pv.PolyData()
         self._trail_actor = _flat_actor(poly, PEN_COLORS[pen], line_width=4.0, point_size=6.0)
-        self._plotter.add_actor(self._trail_actor, reset_camera=False, name="crayon-trail", render=False)
+        self._plotter.add_actor(
+            self._trail_actor, reset_camera=False, name="crayon-trail", render=False
+        )
 
     def extend_trail(self, point) -> None:
         """Add a surface point (3,) to the trail, or ``None`` where the mouse left the model."""
@@ -152,7 +160,9 @@ class StrokeMarks:
             ids = np.unique(np.concatenate(ids))
             cloud = pv.PolyData(points[ids] + offset * normals[ids])
             actor = _flat_actor(cloud, PEN_COLORS[pen], points=True, point_size=4.0)
-            self._plotter.add_actor(actor, reset_camera=False, name=f"crayon-marks-{pen}", render=False)
+            self._plotter.add_actor(
+                actor, reset_camera=False, name=f"crayon-marks-{pen}", render=False
+            )
             self.pending_actors[pen] = actor
 
     def clear_pending(self) -> None:
@@ -180,7 +190,9 @@ class BrushCursor:
         self.actor.GetProperty().SetLineWidth(1.5)
         self.actor.VisibilityOff()
         self.actor.PickableOff()
-        plotter.add_actor(self.actor, reset_camera=False, name="crayon-brush", pickable=False, render=False)
+        plotter.add_actor(
+            self.actor, reset_camera=False, name="crayon-brush", pickable=False, render=False
+        )
 
     def show(self, xy, radius_px: float, pen: str) -> None:
         self._source.SetCenter(float(xy[0]), float(xy[1]), 0.0)

@@ -11,7 +11,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .render import world_to_display
+from .camera import world_to_display
 
 
 @dataclass
@@ -40,7 +40,9 @@ class VertexPixels:
     pixel: np.ndarray
 
 
-def read_vertex_pixels(plotter, points, normals=None, eye=None, faces=None, depth_tolerance: float = 2e-4) -> VertexPixels:
+def read_vertex_pixels(
+    plotter, points, normals=None, eye=None, faces=None, depth_tolerance: float = 2e-4
+) -> VertexPixels:
     """Render ``plotter`` and read its pixels at the projections of ``points`` (n, 3).
 
     ``normals`` and ``eye`` (optional) drop back-facing vertices, which VTK shades with the
@@ -49,7 +51,9 @@ def read_vertex_pixels(plotter, points, normals=None, eye=None, faces=None, dept
     """
     plotter.render()
     w, h = plotter.window_size
-    image = np.asarray(plotter.screenshot(return_img=True), dtype=float)[::-1]  # row 0 = bottom (VTK y-up)
+    image = np.asarray(plotter.screenshot(return_img=True), dtype=float)[
+        ::-1
+    ]  # row 0 = bottom (VTK y-up)
     grey = image[..., :3].mean(axis=2) / 255.0
     zbuf = _depth_buffer(plotter, w, h)
     disp = world_to_display(points, plotter.renderer, (w, h))
@@ -64,8 +68,10 @@ def read_vertex_pixels(plotter, points, normals=None, eye=None, faces=None, dept
     x0, y0 = np.floor(fx).astype(int), np.floor(fy).astype(int)
     tx, ty = fx - x0, fy - y0
     value[on] = (
-        grey[y0, x0] * (1 - tx) * (1 - ty) + grey[y0, x0 + 1] * tx * (1 - ty)
-        + grey[y0 + 1, x0] * (1 - tx) * ty + grey[y0 + 1, x0 + 1] * tx * ty
+        grey[y0, x0] * (1 - tx) * (1 - ty)
+        + grey[y0, x0 + 1] * tx * (1 - ty)
+        + grey[y0 + 1, x0] * (1 - tx) * ty
+        + grey[y0 + 1, x0 + 1] * tx * ty
     )
     z = zbuf[iy, ix]
     visible[on] = np.abs(z - disp[on, 2]) < depth_tolerance

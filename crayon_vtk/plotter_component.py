@@ -34,12 +34,13 @@ from dataclasses import dataclass, field
 
 import numpy as np
 import pyvista as pv
-import vtk
 
+from .camera import display_to_rays
 from .designer import LightDesigner
 from .errors import CrayonError, InvalidArgumentError
 from .overlays import MARK_OFFSET, BrushCursor, LightGlyphs, StrokeMarks
-from .render import display_to_rays, set_scene_lights
+from .raycast import first_hits
+from .render import set_scene_lights
 from .strokes import PENS
 
 #: Brush radius limits in pixels.
@@ -196,7 +197,9 @@ class CrayonComponent:
         self._key_overrides: dict = {}
 
     # -- session ---------------------------------------------------------------------
-    def enable(self, mesh, *, show_help: bool = True, show_status: bool = True, **designer_options) -> LightDesigner:
+    def enable(
+        self, mesh, *, show_help: bool = True, show_status: bool = True, **designer_options
+    ) -> LightDesigner:
         """Start a design session on ``mesh`` and show it in the plotter.
 
         Parameters
@@ -225,7 +228,10 @@ class CrayonComponent:
                 raise InvalidArgumentError("designer options cannot be given with a LightDesigner")
             designer, owned = mesh, False
         else:
-            designer, owned = LightDesigner(mesh, **designer_options), True  # validate before tearing down
+            designer, owned = (
+                LightDesigner(mesh, **designer_options),
+                True,
+            )  # validate before tearing down
         self._teardown_scene()
         self._release_designer()
         self.designer, self._owns_designer = designer, owned
@@ -237,7 +243,11 @@ class CrayonComponent:
         self.help_visible = bool(show_help)
         self._show_status = bool(show_status)
         self._help_actor = self._plotter.add_text(
-            _help_text(), position="upper_left", font_size=7, name="crayon-help", render=False,
+            _help_text(),
+            position="upper_left",
+            font_size=7,
+            name="crayon-help",
+            render=False,
         )
         self._help_actor.SetVisibility(self.help_visible)
         self.message = f"{designer.mesh.n_points} vertices, {len(designer.lights)} light(s)"
@@ -328,7 +338,9 @@ class CrayonComponent:
 
     def set_radius(self, radius_px: float, notify: bool = True) -> None:
         """Set the brush radius in pixels (clipped to [1, 200])."""
-        if isinstance(radius_px, bool) or not isinstance(radius_px, (int, float, np.integer, np.floating)):
+        if isinstance(radius_px, bool) or not isinstance(
+            radius_px, (int, float, np.integer, np.floating)
+        ):
             raise InvalidArgumentError(f"radius_px must be a number, got {radius_px!r}")
         if not np.isfinite(radius_px) or radius_px <= 0:
             raise InvalidArgumentError(f"radius_px must be finite and > 0, got {radius_px}")
@@ -349,7 +361,9 @@ class CrayonComponent:
         self._require()
         pen = self.pen if pen is None else pen
         if pen not in PENS:
-            raise InvalidArgumentError(f"no pen to stroke with: set_pen('bright' | 'dark') first, got {pen!r}")
+            raise InvalidArgumentError(
+                f"no pen to stroke with: set_pen('bright' | 'dark') first, got {pen!r}"
+            )
         if self.solving:
             return
         self._drag = _Drag(pen, self.radius_px if radius_px is None else float(radius_px))
@@ -384,8 +398,11 @@ class CrayonComponent:
         d = self._require()
         try:
             ids = d.stroke(
-                np.asarray(drag.xy), camera=self._plotter.camera, window_size=tuple(self._plotter.window_size),
-                pen=drag.pen, radius_px=drag.radius_px,
+                np.asarray(drag.xy),
+                camera=self._plotter.camera,
+                window_size=tuple(self._plotter.window_size),
+                pen=drag.pen,
+                radius_px=drag.radius_px,
             )
         finally:
             self._sync()
@@ -395,7 +412,9 @@ class CrayonComponent:
         self._emit("strokes")
         return ids
 
-    def replay_stroke(self, xy, pen: str | None = None, radius_px: float | None = None) -> np.ndarray:
+    def replay_stroke(
+        self, xy, pen: str | None = None, radius_px: float | None = None
+    ) -> np.ndarray:
         """Replay a drag along the polyline ``xy`` (k, 2) display pixels, VTK y-up.
 
         Runs exactly the press / move / release path of a mouse drag.
@@ -436,12 +455,13 @@ class CrayonComponent:
     def _surface_point(self, xy):
         """The first surface point under display pixel ``xy`` (lifted off it), or ``None``."""
         pm = self.designer.prepared
-        near, far = display_to_rays(np.asarray([xy]), self._plotter.camera, tuple(self._plotter.window_size))
-        t, sub, cell = vtk.mutable(0.0), vtk.mutable(0), vtk.mutable(0)
-        x, pc = [0.0, 0.0, 0.0], [0.0, 0.0, 0.0]
-        if not pm.locator.IntersectWithLine(near[0], far[0], 0.0, t, x, pc, sub, cell):
+        near, far = display_to_rays(
+            np.asarray([xy]), self._plotter.camera, tuple(self._plotter.window_size)
+        )
+        cells, points = first_hits(pm.locator, near, far)
+        if cells[0] < 0:
             return None
-        return np.asarray(x) + MARK_OFFSET * pm.diagonal * pm.face_normals[int(cell)]
+        return points[0] + MARK_OFFSET * pm.diagonal * pm.face_normals[cells[0]]
 
     # -- solve and history -----------------------------------------------------------
     def solve(self, **options):
@@ -521,8 +541,11 @@ class CrayonComponent:
             return v if isinstance(v, (int, np.integer)) else len(v)
 
         verdict = "solved" if getattr(result, "accepted", True) else "rejected"
-        return (f"{verdict}: {len(result.lights)} light(s), +{count(result.added)} -{count(result.removed)}, "
-                f"f={result.objective:.4g}")
+        return (
+            f"{verdict}: {len(result.lights)} light(s), +{count(result.added)} "
+            f"-{count(result.removed)}, "
+            f"f={result.objective:.4g}"
+        )
 
     # -- display ---------------------------------------------------------------------
     @property
@@ -564,7 +587,9 @@ class CrayonComponent:
         set_scene_lights(self._plotter, d.lights)
         self._glyphs.update(d.lights, d.prepared.diagonal)
         pm = d.prepared
-        self._marks.show_pending(list(d.pending_strokes), pm.points, pm.normals, MARK_OFFSET * pm.diagonal)
+        self._marks.show_pending(
+            list(d.pending_strokes), pm.points, pm.normals, MARK_OFFSET * pm.diagonal
+        )
         self._update_status()
 
     def _update_status(self) -> None:
@@ -574,7 +599,11 @@ class CrayonComponent:
         text = f"pen: {pen}   brush: {self.radius_px:g} px\n{self.message}"
         if self._status_actor is None:
             self._status_actor = self._plotter.add_text(
-                text, position="lower_left", font_size=7, name="crayon-status", render=False,
+                text,
+                position="lower_left",
+                font_size=7,
+                name="crayon-status",
+                render=False,
             )
         else:
             self._status_actor.SetText(0, text)

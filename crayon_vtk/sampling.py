@@ -15,13 +15,22 @@ def hit_regions(hit_ids, edges, n_points: int) -> list[np.ndarray]:
     inner = edges[is_hit[edges[:, 0]] & is_hit[edges[:, 1]]]
     local = np.full(n_points, -1)
     local[hit_ids] = np.arange(len(hit_ids))
-    graph = sparse.coo_matrix((np.ones(len(inner)), (local[inner[:, 0]], local[inner[:, 1]])), shape=(len(hit_ids),) * 2)
+    graph = sparse.coo_matrix(
+        (np.ones(len(inner)), (local[inner[:, 0]], local[inner[:, 1]])), shape=(len(hit_ids),) * 2
+    )
     n, labels = csgraph.connected_components(graph, directed=False)
     return [hit_ids[labels == i] for i in range(n)]
 
 
-def srn_sample(points, hit_ids, edges, n_samples: int, rng: np.random.Generator, exclude=None,
-               uniform_share: float = 0.3) -> np.ndarray:
+def srn_sample(
+    points,
+    hit_ids,
+    edges,
+    n_samples: int,
+    rng: np.random.Generator,
+    exclude=None,
+    uniform_share: float = 0.3,
+) -> np.ndarray:
     """Sample about ``n_samples`` vertices of V \\ V_h, more densely near the hit regions.
 
     Each vertex gets a random number r_i ~ U(0, 1) and a score growing with its distance to

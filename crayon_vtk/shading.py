@@ -60,7 +60,9 @@ class Effects:
     def names(self) -> list[str]:
         """Names of the simulated effects, e.g. ``['diffuse', 'cone']``."""
         on = ["diffuse"]
-        on += [name for name in ("specular", "cone", "attenuation", "shadows") if getattr(self, name)]
+        on += [
+            name for name in ("specular", "cone", "attenuation", "shadows") if getattr(self, name)
+        ]
         return on
 
 
@@ -230,7 +232,9 @@ def shade(
         if not want_grad:
             return c
         shape = (n, 0) if jacobian else (0,)
-        return c, LightGradient(np.zeros(shape + (3,)), np.zeros(shape + (3,)), np.zeros(shape), np.zeros(shape))
+        return c, LightGradient(
+            np.zeros(shape + (3,)), np.zeros(shape + (3,)), np.zeros(shape), np.zeros(shape)
+        )
 
     D = X[:, None, :] - lights.position[None, :, :]
     d = np.sqrt(np.einsum("nmk,nmk->nm", D, D))

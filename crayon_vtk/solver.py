@@ -78,22 +78,49 @@ class SolveOptions:
         if self.method not in METHODS:
             raise InvalidArgumentError(f"method must be one of {METHODS}, got {self.method!r}")
         if self.visibility not in ("auto", "off", "rays"):
-            raise InvalidArgumentError(f"visibility must be 'auto', 'off' or 'rays', got {self.visibility!r}")
+            raise InvalidArgumentError(
+                f"visibility must be 'auto', 'off' or 'rays', got {self.visibility!r}"
+            )
         if self.aim not in ("hits", "center"):
             raise InvalidArgumentError(f"aim must be 'hits' or 'center', got {self.aim!r}")
-        for name in ("max_new_lights", "n_bins", "n_other", "max_iter", "max_hits", "max_deletions_in_a_row"):
+        for name in (
+            "max_new_lights",
+            "n_bins",
+            "n_other",
+            "max_iter",
+            "max_hits",
+            "max_deletions_in_a_row",
+        ):
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < 0:
                 raise InvalidArgumentError(f"{name} must be a non-negative integer, got {v!r}")
-        if not isinstance(self.min_gain, (int, float)) or not np.isfinite(self.min_gain) or self.min_gain < 0:
-            raise InvalidArgumentError(f"min_gain must be a finite number >= 0, got {self.min_gain!r}")
+        if (
+            not isinstance(self.min_gain, (int, float))
+            or not np.isfinite(self.min_gain)
+            or self.min_gain < 0
+        ):
+            raise InvalidArgumentError(
+                f"min_gain must be a finite number >= 0, got {self.min_gain!r}"
+            )
         if not set(self.stage1_dofs) <= set(DOF_KINDS):
-            raise InvalidArgumentError(f"stage1_dofs must be drawn from {DOF_KINDS}, got {self.stage1_dofs!r}")
+            raise InvalidArgumentError(
+                f"stage1_dofs must be drawn from {DOF_KINDS}, got {self.stage1_dofs!r}"
+            )
         if self.max_hits < 1:
             raise InvalidArgumentError(f"max_hits must be >= 1, got {self.max_hits}")
         if self.n_bins < 6:
             raise InvalidArgumentError(f"n_bins must be >= 6, got {self.n_bins}")
-        for name in ("threshold", "compliance_floor", "compliance_margin", "hot_spot_k", "tol", "cg_gtol", "abs_eps", "fd_step", "falloff"):
+        for name in (
+            "threshold",
+            "compliance_floor",
+            "compliance_margin",
+            "hot_spot_k",
+            "tol",
+            "cg_gtol",
+            "abs_eps",
+            "fd_step",
+            "falloff",
+        ):
             v = getattr(self, name)
             if not isinstance(v, (int, float)) or not np.isfinite(v) or v < 0:
                 raise InvalidArgumentError(f"{name} must be a finite number >= 0, got {v!r}")
@@ -190,6 +217,7 @@ def minimize_stage(objective: Objective, options: SolveOptions, tick=None):
             best[0], best[1] = x.copy(), f
 
     if options.method == "paper":
+
         def fun(x):
             f = objective(x)
             consider(x, f)
@@ -198,8 +226,14 @@ def minimize_stage(objective: Objective, options: SolveOptions, tick=None):
         def jac(x):
             return paper_gradient(fun, x, fun(x), options.fd_step)
 
-        optimize.minimize(fun, x0, jac=jac, method="CG", callback=callback,
-                          options={"maxiter": options.max_iter, "gtol": options.cg_gtol})
+        optimize.minimize(
+            fun,
+            x0,
+            jac=jac,
+            method="CG",
+            callback=callback,
+            options={"maxiter": options.max_iter, "gtol": options.cg_gtol},
+        )
         return best[0], best[1]
 
     x = x0
@@ -207,18 +241,24 @@ def minimize_stage(objective: Objective, options: SolveOptions, tick=None):
     has_grad = getattr(objective.backend, "has_gradient", False)
     for softness in options.softness_schedule:
         if has_grad:
+
             def fun(z, s=softness):
                 return objective.value_and_grad(z, s, options.abs_eps)
+
             jac = True
         else:  # e.g. the GPU pass: forward differences of the smoothed objective
+
             def fun(z, s=softness):
                 return objective(z, s)
+
             jac = None
         lbfgs = {"maxiter": options.max_iter, "ftol": options.tol, "gtol": 1e-7}
         if not has_grad:
             # scipy's default 1e-8 step changes a float32 objective by less than it resolves
             lbfgs["eps"] = getattr(objective.backend, "finite_difference_step", 1e-4)
-        res = optimize.minimize(fun, x, jac=jac, method="L-BFGS-B", bounds=bounds, options=lbfgs, callback=callback)
+        res = optimize.minimize(
+            fun, x, jac=jac, method="L-BFGS-B", bounds=bounds, options=lbfgs, callback=callback
+        )
         x = np.clip(res.x, [b[0] for b in bounds], [b[1] for b in bounds])
         consider(x, objective(x))
     return best[0], best[1]
@@ -233,8 +273,9 @@ ALL = set(DOF_KINDS)
 INTENSITY = {"intensity"}
 
 
-def staged_solve(lights, user_dofs, frame, backend, make_sphere, options: SolveOptions,
-                 compliance, progress=None):
+def staged_solve(
+    lights, user_dofs, frame, backend, make_sphere, options: SolveOptions, compliance, progress=None
+):
     """Run the paper's stages from ``lights``.
 
     Parameters
@@ -274,7 +315,9 @@ def staged_solve(lights, user_dofs, frame, backend, make_sphere, options: SolveO
         obj = objective_for(rig_, kinds)
         x, f = minimize_stage(obj, options, tick if progress else None)
         new_rig = obj.params.spotlights(x)
-        stages.append(StageReport(name, f_before, f, backend.evaluations - e0, time.perf_counter() - t, False))
+        stages.append(
+            StageReport(name, f_before, f, backend.evaluations - e0, time.perf_counter() - t, False)
+        )
         return new_rig, f
 
     retain_weight = 0.1  # w2: the backend's group-1 sum is w2 * mean |c - t| over V_other
@@ -285,7 +328,9 @@ def staged_solve(lights, user_dofs, frame, backend, make_sphere, options: SolveO
     def judge(rig_, f_):
         """The stopping test: f below T_f, every pen's strokes met, the rest kept."""
         comp_, ok_ = compliance(rig_)
-        return comp_, f_ < options.threshold and ok_ and retain_error(rig_) <= options.retain_tolerance
+        return comp_, f_ < options.threshold and ok_ and retain_error(
+            rig_
+        ) <= options.retain_tolerance
 
     def preference(candidate):
         """Order candidate rigs: success first; then the rest of the model kept; then f."""
@@ -304,15 +349,26 @@ def staged_solve(lights, user_dofs, frame, backend, make_sphere, options: SolveO
         while added < options.max_new_lights and attempts < options.max_new_lights + 2:
             ratio = sphere.hot_spot_ratio()
             if ratio > options.hot_spot_k:
-                stages.append(StageReport(f"{label}: hot-spot test", f_, f_, 0, 0.0, False,
-                                          f"no clear hot spot (std/max = {ratio:.2f} > K)"))
+                stages.append(
+                    StageReport(
+                        f"{label}: hot-spot test",
+                        f_,
+                        f_,
+                        0,
+                        0.0,
+                        False,
+                        f"no clear hot spot (std/max = {ratio:.2f} > K)",
+                    )
+                )
                 break
             b = sphere.best()
             new = sphere.initial_light(b, aim=options.aim)
             sphere.attenuate(b)
             trial_rig = rig_ + [new]
             attempts += 1
-            report_stage(f"adding light {added + 1}", 0.2 + 0.7 * attempts / (options.max_new_lights + 2))
+            report_stage(
+                f"adding light {added + 1}", 0.2 + 0.7 * attempts / (options.max_new_lights + 2)
+            )
             kinds = [enabled_kinds(d, INTENSITY) for d in dofs_] + [set(ALL)]
             trial, f_new = run_stage(f"{label}: add light at bin {b}", trial_rig, kinds, f_)
             if not f_new < f_ - options.min_gain:
@@ -353,7 +409,10 @@ def staged_solve(lights, user_dofs, frame, backend, make_sphere, options: SolveO
                 history.append(f)
             else:  # it relights the whole model: see first whether new lights do better
                 moved = (trial, [dict(d) for d in dofs], f_new, 0, judge(trial, f_new)[1], [f_new])
-                stages[-1].note = f"set aside: changes the rest of the model (retain error {retain_error(trial):.3f})"
+                err = retain_error(trial)
+                stages[
+                    -1
+                ].note = f"set aside: changes the rest of the model (retain error {err:.3f})"
     _, success = judge(rig, f)
     candidates = [(rig, dofs, f, 0, success, [])]
     if not success and options.max_new_lights > 0:
@@ -381,13 +440,26 @@ def staged_solve(lights, user_dofs, frame, backend, make_sphere, options: SolveO
             history.append(f)
     comp, success = judge(rig, f)
     if f < options.threshold and not success:
-        warnings.append(f"f fell below the threshold but some strokes are not met (see compliance) or the rest "
-                        f"of the model changed (retain error {retain_error(rig):.3f} > {options.retain_tolerance})")
+        warnings.append(
+            f"f fell below the threshold but some strokes are not met (see compliance) or the rest "
+            f"of the model changed (retain error {retain_error(rig):.3f} > "
+            f"{options.retain_tolerance})"
+        )
     elif not success:
         warnings.append(f"threshold not reached: f = {f:.4f} (T_f = {options.threshold})")
     report_stage("done", 1.0)
-    return dict(lights=rig, dofs=dofs, f=f, history=history, stages=stages, added=added, removed=removed,
-                success=success, compliance=comp, warnings=warnings)
+    return dict(
+        lights=rig,
+        dofs=dofs,
+        f=f,
+        history=history,
+        stages=stages,
+        added=added,
+        removed=removed,
+        success=success,
+        compliance=comp,
+        warnings=warnings,
+    )
 
 
 def merge_lights(lights, max_lights: int):
@@ -402,7 +474,9 @@ def merge_lights(lights, max_lights: int):
         for i in range(len(lights)):
             for j in range(i + 1, len(lights)):
                 a, b = lights[i].direction, lights[j].direction
-                d = np.linalg.norm(np.subtract(lights[i].position, lights[j].position)) + (1 - a @ b)
+                d = np.linalg.norm(np.subtract(lights[i].position, lights[j].position)) + (
+                    1 - a @ b
+                )
                 if d < best:
                     best, pair = d, (i, j)
         i, j = pair
@@ -412,7 +486,11 @@ def merge_lights(lights, max_lights: int):
         focal = wa * np.asarray(A.focal_point) + (1 - wa) * np.asarray(B.focal_point)
         if np.allclose(pos, focal):
             focal = pos + A.direction
-        merged = A.replace(position=pos, focal_point=focal, intensity=min(A.intensity + B.intensity, MAX_INTENSITY),
-                           cone_angle=max(A.cone_angle, B.cone_angle))
+        merged = A.replace(
+            position=pos,
+            focal_point=focal,
+            intensity=min(A.intensity + B.intensity, MAX_INTENSITY),
+            cone_angle=max(A.cone_angle, B.cone_angle),
+        )
         lights = [s for k, s in enumerate(lights) if k not in pair] + [merged]
     return lights

@@ -88,8 +88,12 @@ class Spotlight:
             raise InvalidLightError("position and focal_point coincide: the light has no direction")
         object.__setattr__(self, "position", pos)
         object.__setattr__(self, "focal_point", focal)
-        object.__setattr__(self, "intensity", _number(self.intensity, "intensity", 0.0, MAX_INTENSITY))
-        object.__setattr__(self, "cone_angle", _number(self.cone_angle, "cone_angle", 0.0, 180.0, open_low=True))
+        object.__setattr__(
+            self, "intensity", _number(self.intensity, "intensity", 0.0, MAX_INTENSITY)
+        )
+        object.__setattr__(
+            self, "cone_angle", _number(self.cone_angle, "cone_angle", 0.0, 180.0, open_low=True)
+        )
         object.__setattr__(self, "exponent", _number(self.exponent, "exponent", 0.0, MAX_EXPONENT))
         att = _vec3(self.attenuation, "attenuation")
         if min(att) < 0 or sum(att) <= 0:
@@ -154,7 +158,9 @@ class Spotlight:
         if not hasattr(light, "GetPositional"):
             raise InvalidLightError(f"expected a vtkLight, got {type(light).__name__}")
         if not light.GetPositional():
-            raise InvalidLightError("only positional lights can be designed; this vtkLight is directional")
+            raise InvalidLightError(
+                "only positional lights can be designed; this vtkLight is directional"
+            )
         return cls(
             position=light.GetPosition(),
             focal_point=light.GetFocalPoint(),

@@ -6,8 +6,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .camera import display_to_rays
 from .errors import InvalidStrokeError
-from .render import display_to_rays
+from .raycast import first_hits
 
 PENS = ("bright", "dark")
 #: Strength one vertex may accumulate from retracing (keeps 100 retraces stable).
@@ -43,7 +44,9 @@ def check_pen(pen) -> str:
 def stroke_from_ids(point_ids, pen: str, strength: float, n_points: int) -> Stroke:
     """A stroke from prepared-mesh point ids (scripts). Repeated ids count repeatedly."""
     check_pen(pen)
-    if isinstance(strength, bool) or not isinstance(strength, (int, float, np.integer, np.floating)):
+    if isinstance(strength, bool) or not isinstance(
+        strength, (int, float, np.integer, np.floating)
+    ):
         raise InvalidStrokeError(f"strength must be a number, got {strength!r}")
     if not np.isfinite(strength) or strength <= 0:
         raise InvalidStrokeError(f"strength must be finite and > 0, got {strength}")
@@ -54,14 +57,18 @@ def stroke_from_ids(point_ids, pen: str, strength: float, n_points: int) -> Stro
     if ids.ndim == 0:
         ids = ids.reshape(1)
     if ids.ndim != 1 or ids.size == 0:
-        raise InvalidStrokeError(f"point_ids must be a non-empty 1-D sequence, got shape {ids.shape}")
+        raise InvalidStrokeError(
+            f"point_ids must be a non-empty 1-D sequence, got shape {ids.shape}"
+        )
     if ids.dtype.kind not in "iu":
         if ids.dtype.kind == "f" and np.all(np.isfinite(ids)) and np.all(ids == np.round(ids)):
             ids = ids.astype(np.int64)
         else:
             raise InvalidStrokeError(f"point_ids must be integers, got dtype {ids.dtype}")
     if ids.min() < 0 or ids.max() >= n_points:
-        raise InvalidStrokeError(f"point ids must lie in [0, {n_points}), got range [{ids.min()}, {ids.max()}]")
+        raise InvalidStrokeError(
+            f"point ids must lie in [0, {n_points}), got range [{ids.min()}, {ids.max()}]"
+        )
     uniq, counts = np.unique(ids, return_counts=True)
     return Stroke(pen, uniq, np.minimum(counts * float(strength), MAX_STRENGTH))
 
@@ -92,8 +99,6 @@ def stroke_from_screen(prepared, xy, camera, window_size, pen: str, radius_px: f
     InvalidStrokeError
         Empty or non-finite polyline, bad window size or radius, or no sample hits the model.
     """
-    import vtk
-
     check_pen(pen)
     try:
         xy = np.asarray(xy, dtype=float)
@@ -106,39 +111,39 @@ def stroke_from_screen(prepared, xy, camera, window_size, pen: str, radius_px: f
     try:
         w, h = (int(v) for v in window_size)
     except (TypeError, ValueError):
-        raise InvalidStrokeError(f"window_size must be (width, height), got {window_size!r}") from None
+        raise InvalidStrokeError(
+            f"window_size must be (width, height), got {window_size!r}"
+        ) from None
     if w <= 0 or h <= 0:
         raise InvalidStrokeError(f"window_size must be positive, got {(w, h)}")
     if not np.isfinite(radius_px) or radius_px <= 0:
         raise InvalidStrokeError(f"radius_px must be > 0, got {radius_px}")
     if not hasattr(camera, "GetCompositeProjectionTransformMatrix"):
-        raise InvalidStrokeError(f"camera must be a pv.Camera or vtkCamera, got {type(camera).__name__}")
+        raise InvalidStrokeError(
+            f"camera must be a pv.Camera or vtkCamera, got {type(camera).__name__}"
+        )
 
     spacing = max(radius_px / 3.0, 0.5)
     samples = _resample(xy, spacing)
     near, far = display_to_rays(samples, camera, (w, h))
-    locator = prepared.locator
     eye = np.asarray(camera.GetPosition(), dtype=float)
-    t = vtk.mutable(0.0)
-    sub = vtk.mutable(0)
-    cell = vtk.mutable(0)
-    x = [0.0, 0.0, 0.0]
-    pc = [0.0, 0.0, 0.0]
-    hits, back = [], 0
-    for a, b in zip(near, far):
-        if locator.IntersectWithLine(a, b, 0.0, t, x, pc, sub, cell):
-            # A back face seen through a hole: VTK shades it with the flipped normal, which
-            # no outward-normal light model reproduces, so such samples paint nothing.
-            if prepared.face_normals[int(cell)] @ (eye - np.asarray(x)) < 0:
-                back += 1
-                continue
-            hits.append(tuple(x))
-    if not hits:
+    cells, points = first_hits(prepared.locator, near, far)
+    hit = cells >= 0
+    # A back face seen through a hole: VTK shades it with the flipped normal, which no
+    # outward-normal light model reproduces, so such samples paint nothing.
+    facing = np.zeros(len(cells), bool)
+    facing[hit] = np.einsum("ij,ij->i", prepared.face_normals[cells[hit]], eye - points[hit]) >= 0
+    back = int(np.count_nonzero(hit & ~facing))
+    hits = points[facing]
+    if not len(hits):
         if back:
-            raise InvalidStrokeError(f"the stroke only touches back faces seen through a hole ({back} samples): "
-                                     "paint the outside of the surface")
-        raise InvalidStrokeError("the stroke misses the model entirely (no sample hits the surface)")
-    hits = np.asarray(hits)
+            raise InvalidStrokeError(
+                f"the stroke only touches back faces seen through a hole ({back} samples): "
+                "paint the outside of the surface"
+            )
+        raise InvalidStrokeError(
+            "the stroke misses the model entirely (no sample hits the surface)"
+        )
     # Brush radius in world units at each hit's distance (perspective: grows with depth).
     angle = np.radians(camera.GetViewAngle())
     world_per_px = 2.0 * np.linalg.norm(hits - eye, axis=1) * np.tan(angle / 2.0) / h

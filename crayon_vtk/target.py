@@ -81,7 +81,12 @@ def build_target(
         target[near] = np.clip(current[near] + wgt * delta[hit][nearest[near]], 0.0, 1.0)
 
     edges = prepared.edges
-    adjacent = int(np.count_nonzero(
-        ((bright[edges[:, 0]] > 0) & (dark[edges[:, 1]] > 0)) | ((dark[edges[:, 0]] > 0) & (bright[edges[:, 1]] > 0))
-    ))
-    return TargetField(target, hit, sign, target[hit] - current[hit], np.flatnonzero(both), adjacent)
+    adjacent = int(
+        np.count_nonzero(
+            ((bright[edges[:, 0]] > 0) & (dark[edges[:, 1]] > 0))
+            | ((dark[edges[:, 0]] > 0) & (bright[edges[:, 1]] > 0))
+        )
+    )
+    return TargetField(
+        target, hit, sign, target[hit] - current[hit], np.flatnonzero(both), adjacent
+    )

@@ -108,7 +108,9 @@ if _QT_ERROR is None:
                 layout.addWidget(QtWidgets.QLabel("no lights"))
             layout.addStretch(1)
             self.setWidget(body)
-            self.setMinimumWidth(body.sizeHint().width() + self.verticalScrollBar().sizeHint().width() + 4)
+            self.setMinimumWidth(
+                body.sizeHint().width() + self.verticalScrollBar().sizeHint().width() + 4
+            )
 
         @staticmethod
         def describe(light) -> str:
@@ -120,7 +122,9 @@ if _QT_ERROR is None:
             )
 
         def _changed(self, index: int) -> None:
-            self._on_dofs(index, {name: box.isChecked() for name, box in self.dof_boxes[index].items()})
+            self._on_dofs(
+                index, {name: box.isChecked() for name, box in self.dof_boxes[index].items()}
+            )
 
         def eventFilter(self, obj, event):
             kind = event.type()
@@ -185,7 +189,8 @@ if _QT_ERROR is None:
         >>> from qtpy import QtWidgets  # doctest: +SKIP
         >>> from crayon_vtk.viewer import CrayonViewer  # doctest: +SKIP
         >>> app = QtWidgets.QApplication([])  # doctest: +SKIP
-        >>> win = CrayonViewer("pelvis.ply", designer_options={"backend": "numpy"})  # doctest: +SKIP
+        >>> opts = {"backend": "numpy"}  # doctest: +SKIP
+        >>> win = CrayonViewer("pelvis.ply", designer_options=opts)  # doctest: +SKIP
         >>> win.set_pen("bright")  # doctest: +SKIP
         >>> win.show(); app.exec()  # doctest: +SKIP
 
@@ -203,8 +208,15 @@ if _QT_ERROR is None:
             Text of the last error shown ("" if none).
         """
 
-        def __init__(self, mesh=None, *, designer_options=None, solve_options=None,
-                     modal_dialogs: bool = True, parent=None):
+        def __init__(
+            self,
+            mesh=None,
+            *,
+            designer_options=None,
+            solve_options=None,
+            modal_dialogs: bool = True,
+            parent=None,
+        ):
             super().__init__(parent)
             self.setWindowTitle("crayon-vtk")
             self.designer_options = dict(designer_options or {})
@@ -214,7 +226,9 @@ if _QT_ERROR is None:
             self.error_box = None
             self._busy = False
             self.mesh_name = ""
-            self.plotter = QtInteractor(self, off_screen=False, auto_update=False)  # a window, even if pv.OFF_SCREEN
+            self.plotter = QtInteractor(
+                self, off_screen=False, auto_update=False
+            )  # a window, even if pv.OFF_SCREEN
             self.setCentralWidget(self.plotter)
             self.crayon = self.plotter.crayon
             self.actions: dict = {}
@@ -256,28 +270,74 @@ if _QT_ERROR is None:
             group.setExclusive(True)
             for name, text, pen, tip in (
                 ("rotate", "Rotate", None, "No pen: the mouse rotates the camera (key n)"),
-                ("bright", "Bright pen", "bright", "Orange pen: paint where it should be brighter (key l)"),
+                (
+                    "bright",
+                    "Bright pen",
+                    "bright",
+                    "Orange pen: paint where it should be brighter (key l)",
+                ),
                 ("dark", "Dark pen", "dark", "Blue pen: paint where it should be darker (key d)"),
             ):
                 icon = _swatch(PEN_COLORS[pen]) if pen else None
-                action = self._action(name, text, lambda _c=False, pen=pen: self.set_pen(pen),
-                                      tip=tip, checkable=True, icon=icon)
+                action = self._action(
+                    name,
+                    text,
+                    lambda _c=False, pen=pen: self.set_pen(pen),
+                    tip=tip,
+                    checkable=True,
+                    icon=icon,
+                )
                 group.addAction(action)
             self.actions["rotate"].setChecked(True)
-            self._action("solve", "Solve", self.solve, tip="Derive lights from the strokes (Enter)",
-                         shortcut="Ctrl+Return")
-            self._action("undo", "Undo", self.undo, tip="Back to the lights before the last solve (u)",
-                         shortcut=QtGui.QKeySequence.StandardKey.Undo)
-            self._action("redo", "Redo", self.redo, tip="Re-apply an undone solve (y)",
-                         shortcut=QtGui.QKeySequence.StandardKey.Redo)
-            self._action("repeat", "Repeat last input", self.repeat_last,
-                         tip="Apply the last strokes again from the current lights (a)")
-            self._action("clear", "Clear strokes", self.clear_strokes, tip="Forget the strokes not solved yet")
-            self._action("open", "Open mesh...", self._ask_open_mesh, shortcut=QtGui.QKeySequence.StandardKey.Open)
+            self._action(
+                "solve",
+                "Solve",
+                self.solve,
+                tip="Derive lights from the strokes (Enter)",
+                shortcut="Ctrl+Return",
+            )
+            self._action(
+                "undo",
+                "Undo",
+                self.undo,
+                tip="Back to the lights before the last solve (u)",
+                shortcut=QtGui.QKeySequence.StandardKey.Undo,
+            )
+            self._action(
+                "redo",
+                "Redo",
+                self.redo,
+                tip="Re-apply an undone solve (y)",
+                shortcut=QtGui.QKeySequence.StandardKey.Redo,
+            )
+            self._action(
+                "repeat",
+                "Repeat last input",
+                self.repeat_last,
+                tip="Apply the last strokes again from the current lights (a)",
+            )
+            self._action(
+                "clear",
+                "Clear strokes",
+                self.clear_strokes,
+                tip="Forget the strokes not solved yet",
+            )
+            self._action(
+                "open",
+                "Open mesh...",
+                self._ask_open_mesh,
+                shortcut=QtGui.QKeySequence.StandardKey.Open,
+            )
             self._action("load_lights", "Load lights...", self._ask_load_lights, shortcut="Ctrl+L")
-            self._action("save_lights", "Save lights...", self._ask_save_lights,
-                         shortcut=QtGui.QKeySequence.StandardKey.Save)
-            self._action("screenshot", "Export screenshot...", self._ask_screenshot, shortcut="Ctrl+E")
+            self._action(
+                "save_lights",
+                "Save lights...",
+                self._ask_save_lights,
+                shortcut=QtGui.QKeySequence.StandardKey.Save,
+            )
+            self._action(
+                "screenshot", "Export screenshot...", self._ask_screenshot, shortcut="Ctrl+E"
+            )
             self._action("quit", "Quit", self.close, shortcut=QtGui.QKeySequence.StandardKey.Quit)
 
         def _build_toolbar(self):
@@ -362,7 +422,9 @@ if _QT_ERROR is None:
 
         def _set_title(self) -> None:
             d = self.crayon.designer
-            self.setWindowTitle(f"crayon-vtk - {self.mesh_name or 'mesh'} ({d.mesh.n_points} vertices)")
+            self.setWindowTitle(
+                f"crayon-vtk - {self.mesh_name or 'mesh'} ({d.mesh.n_points} vertices)"
+            )
 
         # -- commands (menus, toolbar and tests call these) ---------------------------
         @property
@@ -393,7 +455,9 @@ if _QT_ERROR is None:
                 self.progress.stop()
                 self._update_enabled_busy(False)
             if result.warnings:
-                self.statusBar().showMessage(f"{self.crayon.message}; " + "; ".join(result.warnings))
+                self.statusBar().showMessage(
+                    f"{self.crayon.message}; " + "; ".join(result.warnings)
+                )
             return result
 
         def repeat_last(self):
@@ -477,8 +541,13 @@ if _QT_ERROR is None:
         def show_error(self, title: str, message: str) -> str:
             """Show an error dialog; returns its text (also kept in :attr:`last_error`)."""
             self.last_error = message
-            box = QtWidgets.QMessageBox(QtWidgets.QMessageBox.Icon.Critical, title, message,
-                                        QtWidgets.QMessageBox.StandardButton.Ok, self)
+            box = QtWidgets.QMessageBox(
+                QtWidgets.QMessageBox.Icon.Critical,
+                title,
+                message,
+                QtWidgets.QMessageBox.StandardButton.Ok,
+                self,
+            )
             self.error_box = box
             if self.modal_dialogs:
                 box.exec()
@@ -488,8 +557,13 @@ if _QT_ERROR is None:
             return message
 
         def _show_message(self, title: str, message: str) -> None:
-            box = QtWidgets.QMessageBox(QtWidgets.QMessageBox.Icon.Information, title, message,
-                                        QtWidgets.QMessageBox.StandardButton.Ok, self)
+            box = QtWidgets.QMessageBox(
+                QtWidgets.QMessageBox.Icon.Information,
+                title,
+                message,
+                QtWidgets.QMessageBox.StandardButton.Ok,
+                self,
+            )
             box.exec() if self.modal_dialogs else box.show()
 
         # -- file dialogs ------------------------------------------------------------
@@ -504,12 +578,16 @@ if _QT_ERROR is None:
                 self.load_lights(path)
 
         def _ask_save_lights(self):
-            path, _ = QtWidgets.QFileDialog.getSaveFileName(self, "Save lights", "lights.json", LIGHTS_FILTER)
+            path, _ = QtWidgets.QFileDialog.getSaveFileName(
+                self, "Save lights", "lights.json", LIGHTS_FILTER
+            )
             if path:
                 self.save_lights(path)
 
         def _ask_screenshot(self):
-            path, _ = QtWidgets.QFileDialog.getSaveFileName(self, "Export screenshot", "crayon.png", IMAGE_FILTER)
+            path, _ = QtWidgets.QFileDialog.getSaveFileName(
+                self, "Export screenshot", "crayon.png", IMAGE_FILTER
+            )
             if path:
                 self.save_screenshot(path, window=False)
 
@@ -566,8 +644,11 @@ def run_viewer(mesh_path=None, argv=None) -> int:
         print(f"crayon-vtk view: {exc}", file=sys.stderr)
         return 1
     if not _has_display():
-        print("crayon-vtk view: no display (DISPLAY is not set); run it on a desktop or under "
-              "xvfb-run", file=sys.stderr)
+        print(
+            "crayon-vtk view: no display (DISPLAY is not set); run it on a desktop or under "
+            "xvfb-run",
+            file=sys.stderr,
+        )
         return 1
     mesh = None
     if mesh_path is not None:

@@ -11,6 +11,7 @@ from __future__ import annotations
 import numpy as np
 
 from .light_sphere import equal_area_bins
+from .raycast import first_hits
 
 
 def bin_visibility(prepared, vertex_ids, n_bins: int) -> np.ndarray:
@@ -19,20 +20,11 @@ def bin_visibility(prepared, vertex_ids, n_bins: int) -> np.ndarray:
     Each ray starts a small offset (1e-4 of the diagonal) along the vertex normal so it does
     not hit the vertex's own triangles.
     """
-    import vtk
-
-    loc = prepared.locator
+    vertex_ids = np.asarray(vertex_ids, dtype=int)
     bins = prepared.center + prepared.sphere_radius * equal_area_bins(n_bins)
     eps = 1e-4 * prepared.diagonal
-    t = vtk.mutable(0.0)
-    sub = vtk.mutable(0)
-    cell = vtk.mutable(0)
-    x = [0.0, 0.0, 0.0]
-    pc = [0.0, 0.0, 0.0]
-    vis = np.ones((len(vertex_ids), len(bins)))
-    for i, v in enumerate(vertex_ids):
-        start = prepared.points[v] + eps * prepared.normals[v]
-        for b, end in enumerate(bins):
-            if loc.IntersectWithLine(start, end, 0.0, t, x, pc, sub, cell):
-                vis[i, b] = 0.0
-    return vis
+    starts = prepared.points[vertex_ids] + eps * prepared.normals[vertex_ids]
+    pairs_start = np.repeat(starts, len(bins), axis=0)
+    pairs_end = np.tile(bins, (len(vertex_ids), 1))
+    cells, _ = first_hits(prepared.locator, pairs_start, pairs_end)
+    return (cells < 0).astype(float).reshape(len(vertex_ids), len(bins))

@@ -60,4 +60,3 @@ def artifacts_dir() -> Path:
 @pytest.fixture
 def rng():
     return np.random.default_rng(1234)
-

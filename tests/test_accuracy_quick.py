@@ -27,7 +27,11 @@ QUALITY_TOLERANCE = 0.03
 
 @pytest.fixture(scope="module")
 def quick_results():
-    """Quick mode's metrics, solved once for the module: {"fast" | "paper" | "baseline": [Metrics]}."""
+    """Quick mode's metrics, solved once for the module.
+
+    {"fast" | "paper" | "baseline": [Metrics]}
+    """
+
     def loader(name):  # skips (fails under CI=true) when the shared meshes are missing
         return pv.read(mesh_path(name))
 
@@ -71,8 +75,13 @@ def test_same_seed_same_numbers(real_mesh):
     mesh_path("sacrum_vhf.ply")
     scenario = harness.Scenario("sacrum_vhf.ply", seed=1, n_extra=1)
     a, b = (harness.make_case(scenario, real_mesh) for _ in range(2))
-    assert [(p.pen, p.ids.tolist()) for p in a.patches] == [(p.pen, p.ids.tolist()) for p in b.patches]
-    assert harness.run_solver(a, method="fast").numbers() == harness.run_solver(b, method="fast").numbers()
+    assert [(p.pen, p.ids.tolist()) for p in a.patches] == [
+        (p.pen, p.ids.tolist()) for p in b.patches
+    ]
+    assert (
+        harness.run_solver(a, method="fast").numbers()
+        == harness.run_solver(b, method="fast").numbers()
+    )
     assert harness.run_baseline(a).numbers() == harness.run_baseline(b).numbers()
     other = harness.make_case(harness.Scenario("sacrum_vhf.ply", seed=2, n_extra=1), real_mesh)
     assert [p.ids.tolist() for p in other.patches] != [p.ids.tolist() for p in a.patches]

@@ -5,11 +5,13 @@ import pytest
 import pyvista as pv
 
 import crayon_vtk as cv
+from crayon_vtk.camera import world_to_display
 from crayon_vtk.pixel_probe import read_vertex_pixels
-from crayon_vtk.render import world_to_display
 
 W = 600
-MIN_EDGE_PX = 8.0  # zoom until triangles span several pixels, so a vertex's pixels show its own shading
+MIN_EDGE_PX = (
+    8.0  # zoom until triangles span several pixels, so a vertex's pixels show its own shading
+)
 
 
 def _rig(d, n_lights, rng):
@@ -19,11 +21,15 @@ def _rig(d, n_lights, rng):
         direction = rng.normal(size=3)
         direction[2] = abs(direction[2]) + 0.3
         direction /= np.linalg.norm(direction)
-        lights.append(cv.Spotlight(
-            position=c + r * direction, focal_point=c + 0.15 * r * rng.normal(size=3),
-            cone_angle=float(rng.uniform(12, 35)), intensity=float(rng.uniform(0.3, 0.6)),
-            exponent=float(rng.uniform(0.5, 3.0)),
-        ))
+        lights.append(
+            cv.Spotlight(
+                position=c + r * direction,
+                focal_point=c + 0.15 * r * rng.normal(size=3),
+                cone_angle=float(rng.uniform(12, 35)),
+                intensity=float(rng.uniform(0.3, 0.6)),
+                exponent=float(rng.uniform(0.5, 3.0)),
+            )
+        )
     return lights
 
 
@@ -31,7 +37,9 @@ def _cone_edge_mask(d, lights, camera):
     """Vertices within 1.5 pixels of any spotlight's cone edge (where VTK cuts hard)."""
     pts = d.prepared.points
     eye = np.asarray(camera.position)
-    world_per_px = 2 * np.linalg.norm(pts - eye, axis=1) * np.tan(np.radians(camera.view_angle) / 2) / W
+    world_per_px = (
+        2 * np.linalg.norm(pts - eye, axis=1) * np.tan(np.radians(camera.view_angle) / 2) / W
+    )
     near_edge = np.zeros(len(pts), bool)
     for s in lights:
         if not s.is_spot:
@@ -66,7 +74,9 @@ def test_model_matches_vtk_pixels(real_mesh, plotter, name, n_lights):
     edge_px = np.median(np.linalg.norm(disp[edges[:, 0]] - disp[edges[:, 1]], axis=1))
     plotter.camera.zoom(max(1.0, MIN_EDGE_PX / edge_px))
     cam = plotter.camera
-    vp = read_vertex_pixels(plotter, d.prepared.points, d.prepared.normals, cam.position, d.prepared.faces)
+    vp = read_vertex_pixels(
+        plotter, d.prepared.points, d.prepared.normals, cam.position, d.prepared.faces
+    )
     keep = vp.interior & ~_cone_edge_mask(d, d.lights, cam)
     model = np.clip(d.intensities(camera=cam), 0.0, 1.0)
     err = np.abs(vp.value - model)[keep] * 255

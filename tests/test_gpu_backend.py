@@ -55,7 +55,9 @@ def random_rig(rng, m: int, cone: bool, attenuation: bool) -> LightArrays:
     cone_deg = rng.uniform(12.0, 40.0, m) if cone else np.full(m, 180.0)
     exponent = rng.uniform(0.0, 3.0, m)
     exponent[0] = 0.0  # VTK's default and numpy's where(e == 0) branch
-    return LightArrays(pos, aim, rng.uniform(0.2, 0.7, m), np.radians(cone_deg), exponent, att, cone_deg <= 90.0)
+    return LightArrays(
+        pos, aim, rng.uniform(0.2, 0.7, m), np.radians(cone_deg), exponent, att, cone_deg <= 90.0
+    )
 
 
 def make_problem(points, normals, rng, specular: bool, cone: bool, attenuation: bool) -> Problem:
@@ -63,11 +65,21 @@ def make_problem(points, normals, rng, specular: bool, cone: bool, attenuation: 
     groups = (rng.uniform(size=n) < 0.2).astype(int) ^ 1  # ~20% hit vertices (group 0)
     n_hit = max(int(np.sum(groups == 0)), 1)
     weights = np.where(groups == 0, 0.7 / n_hit, 0.1 / max(n - n_hit, 1))
-    material = Material(ambient=0.1, diffuse=0.7, specular=0.3 if specular else 0.0, specular_power=15.0)
+    material = Material(
+        ambient=0.1, diffuse=0.7, specular=0.3 if specular else 0.0, specular_power=15.0
+    )
     targets = rng.uniform(0.0, 1.0, n)
     targets[rng.uniform(size=n) < 0.15] = 1.0  # saturated: c is clamped at 1 against these
-    return Problem(points, normals, targets, weights, groups, material,
-                   np.array([0.9, 0.8, 1.1]), Effects(specular=specular, cone=cone, attenuation=attenuation))
+    return Problem(
+        points,
+        normals,
+        targets,
+        weights,
+        groups,
+        material,
+        np.array([0.9, 0.8, 1.1]),
+        Effects(specular=specular, cone=cone, attenuation=attenuation),
+    )
 
 
 def undecidable(problem: Problem, lights: LightArrays, softness: float) -> np.ndarray:
@@ -83,8 +95,17 @@ def undecidable(problem: Problem, lights: LightArrays, softness: float) -> np.nd
     return near
 
 
-def compare(gpu, points, normals, seed: int, specular: bool, cone: bool, attenuation: bool,
-            softness: float, m: int = 6) -> dict:
+def compare(
+    gpu,
+    points,
+    normals,
+    seed: int,
+    specular: bool,
+    cone: bool,
+    attenuation: bool,
+    softness: float,
+    m: int = 6,
+) -> dict:
     """Evaluate one random rig on both backends; return the worst errors (asserting here)."""
     rng = np.random.default_rng(seed)
     problem = make_problem(points, normals, rng, specular, cone, attenuation)
@@ -102,9 +123,14 @@ def compare(gpu, points, normals, seed: int, specular: bool, cone: bool, attenua
     assert ci.shape == (problem.n,)
     err = np.abs(ci - cn)[~near]
     assert err.max() < ABS_INTENSITY, err.max()
-    assert 0.05 < np.mean(cn > problem.material.ambient + 1e-3), "the rig should light part of the mesh"
-    return {"terms_rel": float(np.max(np.abs(got / want - 1))), "intensity_abs": float(err.max()),
-            "excluded": int(near.sum())}
+    assert 0.05 < np.mean(cn > problem.material.ambient + 1e-3), (
+        "the rig should light part of the mesh"
+    )
+    return {
+        "terms_rel": float(np.max(np.abs(got / want - 1))),
+        "intensity_abs": float(err.max()),
+        "excluded": int(near.sum()),
+    }
 
 
 def gl_error_probe(window):
@@ -129,8 +155,13 @@ def assert_probe_sees_errors(errors, window) -> None:
     assert errors() == [0x0500]
 
 
-COMBOS = [(s, c, a, soft) for s in (False, True) for c in (False, True) for a in (False, True)
-          for soft in ((0.0, 0.05) if c else (0.0,))]
+COMBOS = [
+    (s, c, a, soft)
+    for s in (False, True)
+    for c in (False, True)
+    for a in (False, True)
+    for soft in ((0.0, 0.05) if c else (0.0,))
+]
 
 
 # -- fixtures ----------------------------------------------------------------------------
@@ -160,7 +191,9 @@ def geometry(real_mesh):
 @pytest.mark.gl
 @pytest.mark.parametrize("specular,cone,attenuation,softness", COMBOS)
 @pytest.mark.parametrize("name", MESHES)
-def test_agrees_with_numpy_on_real_meshes(gpu, geometry, name, specular, cone, attenuation, softness):
+def test_agrees_with_numpy_on_real_meshes(
+    gpu, geometry, name, specular, cone, attenuation, softness
+):
     points, normals = geometry(name)
     seed = 100 * MESHES.index(name) + COMBOS.index((specular, cone, attenuation, softness))
     compare(gpu, points, normals, seed, specular, cone, attenuation, softness)
@@ -171,8 +204,14 @@ def test_agrees_on_osmesa_in_a_child_process(real_mesh, tmp_path):
     path = tmp_path / "pelvis.vtp"
     real_mesh("pelvis_left_vhf.ply").save(path)
     env = dict(os.environ, VTK_DEFAULT_OPENGL_WINDOW="vtkOSOpenGLRenderWindow")
-    proc = subprocess.run([sys.executable, __file__, "--child", str(path)], env=env,
-                          capture_output=True, text=True, timeout=120, check=False)
+    proc = subprocess.run(
+        [sys.executable, __file__, "--child", str(path)],
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=120,
+        check=False,
+    )
     assert proc.returncode == 0, proc.stdout[-2000:] + proc.stderr[-2000:]
     report = json.loads(proc.stdout.strip().splitlines()[-1])
     assert report["window"] == "vtkOSOpenGLRenderWindow"
@@ -215,8 +254,16 @@ def test_sizes_and_padding_sum_exactly(gpu, n):
     rng = np.random.default_rng(n)
     groups = (np.arange(n) % 3 == 0).astype(int)
     pts = rng.normal(size=(n, 3))
-    problem = Problem(pts, pts / np.linalg.norm(pts, axis=1, keepdims=True), np.zeros(n), np.ones(n), groups,
-                      Material(ambient=0.25, diffuse=0.5), None, Effects(False, False, False))
+    problem = Problem(
+        pts,
+        pts / np.linalg.norm(pts, axis=1, keepdims=True),
+        np.zeros(n),
+        np.ones(n),
+        groups,
+        Material(ambient=0.25, diffuse=0.5),
+        None,
+        Effects(False, False, False),
+    )
     gpu.set_problem(problem)
     none = LightArrays.from_spotlights([], Frame(np.zeros(3), 1.0))
     assert gpu.data_terms(none).tolist() == [0.25 * np.sum(groups == 0), 0.25 * np.sum(groups == 1)]
@@ -228,7 +275,9 @@ def test_sizes_and_padding_sum_exactly(gpu, n):
     ref = NumpyBackend()
     ref.set_problem(problem)
     lights = random_rig(rng, 3, cone=False, attenuation=False)
-    np.testing.assert_allclose(gpu.data_terms(lights), ref.data_terms(lights), rtol=REL_TERMS, atol=1e-12)
+    np.testing.assert_allclose(
+        gpu.data_terms(lights), ref.data_terms(lights), rtol=REL_TERMS, atol=1e-12
+    )
 
 
 @pytest.mark.gl
@@ -238,8 +287,16 @@ def test_a_smaller_problem_of_the_same_size_class_leaves_no_stale_sums(gpu):
     none = LightArrays.from_spotlights([], Frame(np.zeros(3), 1.0))
     for n in (4000, 1100):
         pts = np.random.default_rng(n).normal(size=(n, 3))
-        problem = Problem(pts, pts, np.zeros(n), np.ones(n), np.zeros(n, int), Material(ambient=0.25), None,
-                          Effects(False, False, False))
+        problem = Problem(
+            pts,
+            pts,
+            np.zeros(n),
+            np.ones(n),
+            np.zeros(n, int),
+            Material(ambient=0.25),
+            None,
+            Effects(False, False, False),
+        )
         gpu.set_problem(problem)
         assert gpu.data_terms(none).tolist() == [0.25 * n, 0.0]
 
@@ -267,7 +324,9 @@ def test_textures_are_reused_and_released(geometry):
     assert values[0] == values[1] == values[2] and backend.evaluations == 3
     backend.intensities(lights)
     assert _handles(backend) == first
-    backend.set_problem(make_problem(points[::-1].copy(), normals[::-1].copy(), rng, True, True, False))
+    backend.set_problem(
+        make_problem(points[::-1].copy(), normals[::-1].copy(), rng, True, True, False)
+    )
     assert _handles(backend) == first  # same size: uploaded into the same textures
     backend.set_problem(make_problem(points[:4000], normals[:4000], rng, True, True, False))
     assert len(backend.textures) == 3 + 8 - 1  # 128 -> 64 texels a side: new, smaller pyramid
@@ -375,8 +434,18 @@ def test_the_context_belongs_to_its_thread(gpu):
     import threading
 
     pts = np.eye(3)
-    gpu.set_problem(Problem(pts, pts, np.zeros(3), np.ones(3), np.zeros(3, int), Material(), None,
-                            Effects(False, False, False)))
+    gpu.set_problem(
+        Problem(
+            pts,
+            pts,
+            np.zeros(3),
+            np.ones(3),
+            np.zeros(3, int),
+            Material(),
+            None,
+            Effects(False, False, False),
+        )
+    )
     none = LightArrays.from_spotlights([], Frame(np.zeros(3), 1.0))
     raised = []
 
@@ -408,8 +477,14 @@ def test_old_gl_context_is_refused_with_the_reason():
         "print('AUTO', make_backend('auto', 10**6).name)\n"
     )
     env = dict(os.environ, MESA_GL_VERSION_OVERRIDE="3.1")
-    proc = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=60,
-                          check=False)
+    proc = subprocess.run(
+        [sys.executable, "-c", code],
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=60,
+        check=False,
+    )
     assert proc.returncode == 0, proc.stderr[-2000:]
     refused = [line for line in proc.stdout.splitlines() if line.startswith("REFUSED")]
     assert refused and "OpenGL 3.1" in refused[0] and ">= 3.2" in refused[0]
@@ -419,8 +494,16 @@ def test_old_gl_context_is_refused_with_the_reason():
 @pytest.mark.gl
 def test_set_problem_needs_an_eye_for_specular(gpu):
     pts = np.eye(3)
-    problem = Problem(pts, pts, np.zeros(3), np.ones(3), np.zeros(3, int), Material(specular=0.5), None,
-                      Effects(True, False, False))
+    problem = Problem(
+        pts,
+        pts,
+        np.zeros(3),
+        np.ones(3),
+        np.zeros(3, int),
+        Material(specular=0.5),
+        None,
+        Effects(True, False, False),
+    )
     with pytest.raises(ValueError, match="eye"):
         gpu.set_problem(problem)
 

@@ -16,7 +16,10 @@ def test_gpu_solve_matches_numpy_solve(real_mesh):
         c = d.intensities()
         facing = pm.normals @ (d.eye - pm.center) > 0
         v = int(np.argmin(np.where(facing, c, np.inf)))
-        d.paint(np.flatnonzero(np.linalg.norm(pm.points - pm.points[v], axis=1) < 0.05 * pm.diagonal), "bright")
+        d.paint(
+            np.flatnonzero(np.linalg.norm(pm.points - pm.points[v], axis=1) < 0.05 * pm.diagonal),
+            "bright",
+        )
         try:
             res = d.solve()
         except BackendUnavailableError as exc:  # pragma: no cover - no GL at all

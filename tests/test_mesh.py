@@ -66,7 +66,9 @@ def test_quads_and_strips_are_triangulated():
     plane = pv.Plane(i_resolution=3, j_resolution=3)  # quads
     pm = PreparedMesh(plane)
     assert pm.n_faces == 18
-    strip = pv.PolyData(np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0], [1, 1, 0]], float), strips=[4, 0, 1, 2, 3])
+    strip = pv.PolyData(
+        np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0], [1, 1, 0]], float), strips=[4, 0, 1, 2, 3]
+    )
     assert PreparedMesh(strip).n_faces == 2
 
 
@@ -81,7 +83,9 @@ def test_k_default_and_raised_at_creases():
     assert pm.k.min() == pytest.approx(0.1)
     corner = np.argmax(np.abs(pm.points - pm.center).sum(axis=1))
     assert pm.k[corner] > 0.5  # three 90-degree creases meet here
-    flat = np.argmin(np.abs(pm.points - pm.center).max(axis=1) - 0.5 + np.abs(pm.points).sum(axis=1) * 0)
+    flat = np.argmin(
+        np.abs(pm.points - pm.center).max(axis=1) - 0.5 + np.abs(pm.points).sum(axis=1) * 0
+    )
     assert pm.k.max() <= 1.0 and pm.k[flat] >= 0.1
 
 
@@ -92,17 +96,35 @@ def test_reads_a_path(real_mesh):
     assert pm.n_faces == 13778
 
 
-@pytest.mark.parametrize("make,message", [
-    (lambda: pv.PolyData(), "no points"),
-    (lambda: pv.PolyData(np.random.default_rng(0).random((5, 3))), "no polygons"),
-    (lambda: pv.PolyData(np.array([[0, 0, 0], [1, 0, 0], [np.nan, 1, 0]]), faces=[3, 0, 1, 2]), "NaN or Inf"),
-    (lambda: pv.PolyData(np.array([[0, 0, 0], [1, 0, 0], [np.inf, 1, 0]]), faces=[3, 0, 1, 2]), "NaN or Inf"),
-    (lambda: pv.PolyData(np.array([[0, 0, 0], [1, 0, 0], [2, 0, 0]], float), faces=[3, 0, 1, 2]), "degenerate"),
-    (lambda: pv.PolyData(np.zeros((3, 3)), faces=[3, 0, 1, 2]), "zero size"),
-    (lambda: pv.MultiBlock([pv.Sphere()]), "MultiBlock"),
-    (lambda: "definitely/not/a/file.ply", "no such mesh file"),
-    (lambda: 42, "expected a pyvista"),
-])
+@pytest.mark.parametrize(
+    "make,message",
+    [
+        (lambda: pv.PolyData(), "no points"),
+        (lambda: pv.PolyData(np.random.default_rng(0).random((5, 3))), "no polygons"),
+        (
+            lambda: pv.PolyData(
+                np.array([[0, 0, 0], [1, 0, 0], [np.nan, 1, 0]]), faces=[3, 0, 1, 2]
+            ),
+            "NaN or Inf",
+        ),
+        (
+            lambda: pv.PolyData(
+                np.array([[0, 0, 0], [1, 0, 0], [np.inf, 1, 0]]), faces=[3, 0, 1, 2]
+            ),
+            "NaN or Inf",
+        ),
+        (
+            lambda: pv.PolyData(
+                np.array([[0, 0, 0], [1, 0, 0], [2, 0, 0]], float), faces=[3, 0, 1, 2]
+            ),
+            "degenerate",
+        ),
+        (lambda: pv.PolyData(np.zeros((3, 3)), faces=[3, 0, 1, 2]), "zero size"),
+        (lambda: pv.MultiBlock([pv.Sphere()]), "MultiBlock"),
+        (lambda: "definitely/not/a/file.ply", "no such mesh file"),
+        (lambda: 42, "expected a pyvista"),
+    ],
+)
 def test_bad_meshes_raise_named_errors(make, message):
     with pytest.raises(InvalidMeshError, match=message):
         PreparedMesh(make())

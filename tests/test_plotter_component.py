@@ -16,9 +16,9 @@ import pytest
 import pyvista as pv
 
 import crayon_vtk as cv
+from crayon_vtk.camera import world_to_display
 from crayon_vtk.pixel_probe import read_vertex_pixels
 from crayon_vtk.plotter_component import MARK_OFFSET, CrayonComponent
-from crayon_vtk.render import world_to_display
 
 from .conftest import mesh_path
 
@@ -53,7 +53,9 @@ def scene(pelvis):
 
 def _probe(p, d):
     pm = d.prepared
-    return read_vertex_pixels(p, pm.points, pm.normals, p.camera.position, pm.faces, depth_tolerance=DEPTH_TOL)
+    return read_vertex_pixels(
+        p, pm.points, pm.normals, p.camera.position, pm.faces, depth_tolerance=DEPTH_TOL
+    )
 
 
 def _stroke_path(p, d, probe, length=70, n=8):
@@ -93,8 +95,14 @@ def test_entry_point_attaches_without_import():
         "print(type(c).__module__, type(c).__name__, p.crayon is c)\n"
         "p.close()\n"
     )
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120, check=False,
-                         env={**os.environ, "PYTHONWARNINGS": "ignore"})
+    out = subprocess.run(
+        [sys.executable, "-c", code],
+        capture_output=True,
+        text=True,
+        timeout=120,
+        check=False,
+        env={**os.environ, "PYTHONWARNINGS": "ignore"},
+    )
     assert out.returncode == 0, out.stderr[-2000:]
     assert out.stdout.split() == ["crayon_vtk.plotter_component", "CrayonComponent", "True"]
 

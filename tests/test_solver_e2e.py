@@ -5,8 +5,9 @@ import pytest
 import pyvista as pv
 
 import crayon_vtk as cv
+from crayon_vtk.camera import world_to_display
 from crayon_vtk.pixel_probe import read_vertex_pixels
-from crayon_vtk.render import set_scene_lights, world_to_display
+from crayon_vtk.render import set_scene_lights
 
 W = 500
 
@@ -21,7 +22,9 @@ def make_view(d):
 
 
 def pixels(p, d):
-    return read_vertex_pixels(p, d.prepared.points, d.prepared.normals, p.camera.position, d.prepared.faces)
+    return read_vertex_pixels(
+        p, d.prepared.points, d.prepared.normals, p.camera.position, d.prepared.faces
+    )
 
 
 def screen_stroke_over(d, p, want_bright: bool, rng):
@@ -29,8 +32,14 @@ def screen_stroke_over(d, p, want_bright: bool, rng):
     or lit (for a dark one), as a user would drag it."""
     vp = pixels(p, d)
     c = d.intensities(camera=p.camera)
-    cand = np.flatnonzero(vp.interior & ((c < np.percentile(c[vp.interior], 30)) if want_bright
-                                         else (c > np.percentile(c[vp.interior], 75))))
+    cand = np.flatnonzero(
+        vp.interior
+        & (
+            (c < np.percentile(c[vp.interior], 30))
+            if want_bright
+            else (c > np.percentile(c[vp.interior], 75))
+        )
+    )
     v = int(rng.choice(cand))
     x, y = world_to_display(d.prepared.points[[v]], p.renderer, (W, W))[0, :2]
     return np.c_[np.linspace(x - 25, x + 25, 12), np.full(12, y)]
@@ -78,7 +87,9 @@ def pelvis_prepared():
 
 
 def patch(pm, center_vertex, frac=0.05):
-    return np.flatnonzero(np.linalg.norm(pm.points - pm.points[center_vertex], axis=1) < frac * pm.diagonal)
+    return np.flatnonzero(
+        np.linalg.norm(pm.points - pm.points[center_vertex], axis=1) < frac * pm.diagonal
+    )
 
 
 def dim_vertex(d, exclude=None):
@@ -86,7 +97,10 @@ def dim_vertex(d, exclude=None):
     facing = d.prepared.normals @ (d.eye - d.prepared.center) > 0
     order = np.argsort(np.where(facing, c, np.inf))
     for v in order:
-        if exclude is None or np.linalg.norm(d.prepared.points[v] - exclude) > 0.35 * d.prepared.diagonal:
+        if (
+            exclude is None
+            or np.linalg.norm(d.prepared.points[v] - exclude) > 0.35 * d.prepared.diagonal
+        ):
             return int(v)
 
 
@@ -185,7 +199,9 @@ def test_both_methods_reach_threshold(pelvis_prepared, method):
     res = d.solve(method=method)
     assert res.objective < 0.2 and res.success, (res.objective, res.compliance)
     assert res.compliance["bright"] >= 0.8
-    assert res.history == sorted(res.history, reverse=True)  # f never increases across accepted stages
+    assert res.history == sorted(
+        res.history, reverse=True
+    )  # f never increases across accepted stages
 
 
 def test_dofs_disabled_are_not_moved(pelvis_prepared):

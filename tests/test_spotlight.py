@@ -13,8 +13,15 @@ from crayon_vtk.light_file import lights_to_json, parse_lights
 
 
 def test_to_vtk_is_a_positional_scene_spotlight():
-    s = Spotlight(position=(1, 2, 3), focal_point=(0, 0, 0), intensity=0.7, cone_angle=22.5, exponent=2,
-                  attenuation=(1, 0.1, 0.01), color=(1, 0.9, 0.8))
+    s = Spotlight(
+        position=(1, 2, 3),
+        focal_point=(0, 0, 0),
+        intensity=0.7,
+        cone_angle=22.5,
+        exponent=2,
+        attenuation=(1, 0.1, 0.01),
+        color=(1, 0.9, 0.8),
+    )
     light = s.to_vtk()
     assert isinstance(light, pv.Light)
     assert light.GetPositional() and light.GetLightType() == vtk.VTK_LIGHT_TYPE_SCENE_LIGHT
@@ -33,7 +40,15 @@ def test_from_vtk_of_any_positional_vtk_light_is_exact():
     light.SetIntensity(0.33)
     s = Spotlight.from_vtk(light)
     back = s.to_vtk()
-    for getter in ("GetPosition", "GetFocalPoint", "GetConeAngle", "GetIntensity", "GetExponent", "GetAttenuationValues", "GetDiffuseColor"):
+    for getter in (
+        "GetPosition",
+        "GetFocalPoint",
+        "GetConeAngle",
+        "GetIntensity",
+        "GetExponent",
+        "GetAttenuationValues",
+        "GetDiffuseColor",
+    ):
         assert getattr(back, getter)() == getattr(light, getter)()
 
 
@@ -44,18 +59,21 @@ def test_directional_light_is_refused():
         Spotlight.from_vtk(light)
 
 
-@pytest.mark.parametrize("kwargs,message", [
-    (dict(position=(0, 0, 0), focal_point=(0, 0, 0)), "coincide"),
-    (dict(position=(np.nan, 0, 1)), "finite"),
-    (dict(intensity=-1), "intensity"),
-    (dict(intensity=1e9), "intensity"),
-    (dict(cone_angle=0), "cone_angle"),
-    (dict(cone_angle=200), "cone_angle"),
-    (dict(position=(1, 2)), "three numbers"),
-    (dict(intensity="bright"), "number"),
-    (dict(attenuation=(0, 0, 0)), "attenuation"),
-    (dict(color=(2, 0, 0)), "color"),
-])
+@pytest.mark.parametrize(
+    "kwargs,message",
+    [
+        (dict(position=(0, 0, 0), focal_point=(0, 0, 0)), "coincide"),
+        (dict(position=(np.nan, 0, 1)), "finite"),
+        (dict(intensity=-1), "intensity"),
+        (dict(intensity=1e9), "intensity"),
+        (dict(cone_angle=0), "cone_angle"),
+        (dict(cone_angle=200), "cone_angle"),
+        (dict(position=(1, 2)), "three numbers"),
+        (dict(intensity="bright"), "number"),
+        (dict(attenuation=(0, 0, 0)), "attenuation"),
+        (dict(color=(2, 0, 0)), "color"),
+    ],
+)
 def test_bad_spotlights_raise(kwargs, message):
     with pytest.raises(InvalidLightError, match=message):
         Spotlight(**kwargs)
@@ -64,7 +82,9 @@ def test_bad_spotlights_raise(kwargs, message):
 def test_default_light_covers_the_model():
     d = cv.LightDesigner(pv.Sphere())
     s = d.lights[0]
-    assert np.linalg.norm(np.subtract(s.position, d.prepared.center)) == pytest.approx(d.prepared.diagonal)
+    assert np.linalg.norm(np.subtract(s.position, d.prepared.center)) == pytest.approx(
+        d.prepared.diagonal
+    )
     to_pts = d.prepared.points - np.asarray(s.position)
     cosang = to_pts @ s.direction / np.linalg.norm(to_pts, axis=1)
     assert np.all(cosang >= np.cos(np.radians(s.cone_angle)))
@@ -94,24 +114,31 @@ def light_variant(**fields):
     return json.dumps(doc)
 
 
-@pytest.mark.parametrize("text,message", [
-    ("{", "not valid JSON"),
-    ("[]", "top level"),
-    (json.dumps(GOOD)[:-10], "not valid JSON"),
-    (variant(version=2), "unsupported version"),
-    (variant(version=True), "unsupported version"),
-    (variant(format="other"), "format"),
-    (variant(lights={}), "must be a list"),
-    (variant(lights=[1]), "must be an object"),
-    (light_variant(intensity=1e400), "finite|intensity"),
-    (light_variant(intensity=10 ** 400), "too large|intensity"),
-    (light_variant(position=[1, 2, "x"]), "position"),
-    (light_variant(cone_angle=-5), "cone_angle"),
-    (light_variant(evil="payload"), "unknown keys"),
-    ('{"format": "crayon-vtk-lights", "version": 1, "lights": [{"position": [0,0,NaN], "focal_point": [0,0,0], "intensity": 1, "cone_angle": 30}]}', "non-finite"),
-    (variant(lights=[GOOD["lights"][0]] * 65), "limit"),
-    ("[" * 100000 + "]" * 100000, "not valid JSON|top level"),
-])
+@pytest.mark.parametrize(
+    "text,message",
+    [
+        ("{", "not valid JSON"),
+        ("[]", "top level"),
+        (json.dumps(GOOD)[:-10], "not valid JSON"),
+        (variant(version=2), "unsupported version"),
+        (variant(version=True), "unsupported version"),
+        (variant(format="other"), "format"),
+        (variant(lights={}), "must be a list"),
+        (variant(lights=[1]), "must be an object"),
+        (light_variant(intensity=1e400), "finite|intensity"),
+        (light_variant(intensity=10**400), "too large|intensity"),
+        (light_variant(position=[1, 2, "x"]), "position"),
+        (light_variant(cone_angle=-5), "cone_angle"),
+        (light_variant(evil="payload"), "unknown keys"),
+        (
+            '{"format": "crayon-vtk-lights", "version": 1, "lights": [{"position": [0,0,NaN], '
+            '"focal_point": [0,0,0], "intensity": 1, "cone_angle": 30}]}',
+            "non-finite",
+        ),
+        (variant(lights=[GOOD["lights"][0]] * 65), "limit"),
+        ("[" * 100000 + "]" * 100000, "not valid JSON|top level"),
+    ],
+)
 def test_bad_light_files_raise_light_file_error(text, message):
     with pytest.raises(LightFileError, match=message):
         parse_lights(text)

@@ -19,10 +19,19 @@ import crayon_vtk as cv
 from crayon_vtk.light_file import lights_to_json
 from crayon_vtk.shading import Effects, LightArrays, shade
 
-settings.register_profile("ci", max_examples=60, deadline=None, derandomize=True,
-                          suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture])
-settings.register_profile("thorough", max_examples=1000, deadline=None,
-                          suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture])
+settings.register_profile(
+    "ci",
+    max_examples=60,
+    deadline=None,
+    derandomize=True,
+    suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture],
+)
+settings.register_profile(
+    "thorough",
+    max_examples=1000,
+    deadline=None,
+    suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture],
+)
 settings.load_profile(os.environ.get("CRAYON_HYPOTHESIS_PROFILE", "ci"))
 SOLVE_EXAMPLES = 100 if os.environ.get("CRAYON_HYPOTHESIS_PROFILE") == "thorough" else 12
 
@@ -31,8 +40,13 @@ SPHERE = cv.PreparedMesh(pv.Sphere(theta_resolution=24, phi_resolution=24))
 
 def state(d):
     """Everything a failed solve must leave untouched, as comparable values."""
-    return (lights_to_json(d.lights), [(s.pen, s.ids.tolist(), s.strength.tolist()) for s in d.pending_strokes],
-            d.can_undo, d.can_redo, [d.dofs(i) for i in range(len(d.lights))])
+    return (
+        lights_to_json(d.lights),
+        [(s.pen, s.ids.tolist(), s.strength.tolist()) for s in d.pending_strokes],
+        d.can_undo,
+        d.can_redo,
+        [d.dofs(i) for i in range(len(d.lights))],
+    )
 
 
 def assert_finite_rig(lights):
@@ -48,16 +62,39 @@ finite = st.floats(-1e3, 1e3, allow_nan=False, allow_infinity=False)
 unit_ish = st.tuples(finite, finite, finite).filter(lambda v: np.linalg.norm(v) > 1e-3)
 
 
-@given(pos=unit_ish, aim=unit_ish, cone=st.floats(1e-3, 180.0), inten=st.floats(0.0, 100.0),
-       exponent=st.floats(0.0, 128.0), spec=st.floats(0.0, 1.0), softness=st.sampled_from([0.0, 0.03]))
-def test_shading_and_gradients_finite_for_any_light(pos, aim, cone, inten, exponent, spec, softness):
-    s = cv.Spotlight(position=pos, focal_point=np.add(pos, aim), cone_angle=cone, intensity=inten, exponent=exponent)
+@given(
+    pos=unit_ish,
+    aim=unit_ish,
+    cone=st.floats(1e-3, 180.0),
+    inten=st.floats(0.0, 100.0),
+    exponent=st.floats(0.0, 128.0),
+    spec=st.floats(0.0, 1.0),
+    softness=st.sampled_from([0.0, 0.03]),
+)
+def test_shading_and_gradients_finite_for_any_light(
+    pos, aim, cone, inten, exponent, spec, softness
+):
+    s = cv.Spotlight(
+        position=pos,
+        focal_point=np.add(pos, aim),
+        cone_angle=cone,
+        intensity=inten,
+        exponent=exponent,
+    )
     d = cv.LightDesigner(SPHERE, lights=[s], material=cv.Material(specular=spec))
     c = d.intensities()
     assert np.all(np.isfinite(c)) and np.all(c >= 0)
     arrays = LightArrays.from_spotlights([s], d.frame)
-    _, grad = shade(d.frame.to_local(SPHERE.points), SPHERE.normals, arrays, d.material,
-                    d.frame.to_local(d.eye), Effects.full(), softness=softness, weights=np.ones(SPHERE.n_points))
+    _, grad = shade(
+        d.frame.to_local(SPHERE.points),
+        SPHERE.normals,
+        arrays,
+        d.material,
+        d.frame.to_local(d.eye),
+        Effects.full(),
+        softness=softness,
+        weights=np.ones(SPHERE.n_points),
+    )
     for g in (grad.position, grad.direction, grad.intensity, grad.cone):
         assert np.all(np.isfinite(g))
 
@@ -92,7 +129,10 @@ def bright_patch(d, frac=0.3):
 def test_lights_at_the_poles_still_move(pole, method):
     center, r = SPHERE.center, SPHERE.sphere_radius
     pos = center + r * np.array(pole, float)
-    d = cv.LightDesigner(SPHERE, lights=[cv.Spotlight(position=pos, focal_point=center, cone_angle=40, intensity=0.8)])
+    d = cv.LightDesigner(
+        SPHERE,
+        lights=[cv.Spotlight(position=pos, focal_point=center, cone_angle=40, intensity=0.8)],
+    )
     d.paint(bright_patch(d), "bright")
     start = d.lights[0]
     res = d.solve(method=method, max_new_lights=0)
@@ -102,7 +142,9 @@ def test_lights_at_the_poles_still_move(pole, method):
 
 def test_direction_pointing_away_and_five_lights_at_one_spot():
     away = cv.Spotlight(position=(0, 0, 3), focal_point=(0, 0, 6), cone_angle=20)
-    stack = [cv.Spotlight(position=(2, 1, 1), focal_point=(0, 0, 0), cone_angle=30, intensity=0.2)] * 5
+    stack = [
+        cv.Spotlight(position=(2, 1, 1), focal_point=(0, 0, 0), cone_angle=30, intensity=0.2)
+    ] * 5
     d = cv.LightDesigner(SPHERE, lights=[away] + stack)
     d.paint(bright_patch(d), "bright")
     res = d.solve()
@@ -116,7 +158,9 @@ def test_direction_pointing_away_and_five_lights_at_one_spot():
 @pytest.mark.parametrize("intensity", [0.0, 1.0, 1.5, 50.0])
 @pytest.mark.parametrize("method", ["fast", "paper"])
 def test_intensities_at_and_beyond_the_barrier(intensity, method):
-    s = cv.Spotlight(position=(1.5, 1.5, 1.5), focal_point=(0, 0, 0), cone_angle=40, intensity=intensity)
+    s = cv.Spotlight(
+        position=(1.5, 1.5, 1.5), focal_point=(0, 0, 0), cone_angle=40, intensity=intensity
+    )
     d = cv.LightDesigner(SPHERE, lights=[s])
     d.paint(bright_patch(d), "bright")
     res = d.solve(method=method)
@@ -137,10 +181,19 @@ def messy_mesh():
     faces = sphere.regular_faces.copy()
     faces[::5] = faces[::5, ::-1]
     n = len(sphere.points)
-    extra = np.array([[0, 1, n], [n + 1, n + 2, n + 3], [faces[0, 0], faces[0, 1], n + 6], [n + 6, n + 7, faces[0, 0]]])
+    extra = np.array(
+        [
+            [0, 1, n],
+            [n + 1, n + 2, n + 3],
+            [faces[0, 0], faces[0, 1], n + 6],
+            [n + 6, n + 7, faces[0, 0]],
+        ]
+    )
     tri = pv.PolyData.from_regular_faces(pts, np.vstack([faces, extra]))
     quad = pv.Plane(center=(3, 0, 0), i_resolution=2, j_resolution=2)
-    strip = pv.PolyData(np.array([[3, 3, 0], [4, 3, 0], [3, 4, 0], [4, 4, 0]], float), strips=[4, 0, 1, 2, 3])
+    strip = pv.PolyData(
+        np.array([[3, 3, 0], [4, 3, 0], [3, 4, 0], [4, 4, 0]], float), strips=[4, 0, 1, 2, 3]
+    )
     return tri.merge(quad).merge(strip)
 
 
@@ -188,13 +241,16 @@ def view():
 
 
 @pytest.mark.gl
-@pytest.mark.parametrize("xy,message", [
-    (np.zeros((0, 2)), "shape"),
-    (np.array([[np.nan, 10.0]]), "NaN"),
-    (np.array([[1.0, 2.0, 3.0]]), "shape"),
-    (np.array([[-50.0, -50.0], [-40.0, -60.0]]), "misses the model"),
-    ("not pixels", "pixel"),
-])
+@pytest.mark.parametrize(
+    "xy,message",
+    [
+        (np.zeros((0, 2)), "shape"),
+        (np.array([[np.nan, 10.0]]), "NaN"),
+        (np.array([[1.0, 2.0, 3.0]]), "shape"),
+        (np.array([[-50.0, -50.0], [-40.0, -60.0]]), "misses the model"),
+        ("not pixels", "pixel"),
+    ],
+)
 def test_bad_strokes_raise_named_errors(view, xy, message):
     d, p = view
     before = state(d)
@@ -249,7 +305,9 @@ def test_all_conflict_input_fails_cleanly():
 
 @pytest.mark.gl
 def test_stroke_through_a_hole_onto_back_faces():
-    cup = pv.Sphere(theta_resolution=30, phi_resolution=30).clip("z", value=0.3, invert=True)  # open top
+    cup = pv.Sphere(theta_resolution=30, phi_resolution=30).clip(
+        "z", value=0.3, invert=True
+    )  # open top
     d = cv.LightDesigner(cup)
     p = pv.Plotter(off_screen=True, window_size=(300, 300))
     d.add_to(p)
@@ -263,65 +321,89 @@ def test_stroke_through_a_hole_onto_back_faces():
 
 
 # -- API and files ----------------------------------------------------------------------------
-@pytest.mark.parametrize("call,message", [
-    (lambda d: d.paint("abc"), "integers"),
-    (lambda d: d.paint([[1, 2], [3, 4]]), "1-D"),
-    (lambda d: d.paint([10 ** 9]), "lie in"),
-    (lambda d: d.paint([-1]), "lie in"),
-    (lambda d: d.paint([1.5]), "integers"),
-    (lambda d: d.paint([1], pen="green"), "pen"),
-    (lambda d: d.paint([1], strength=float("nan")), "strength"),
-    (lambda d: d.paint([1], strength=-2), "strength"),
-    (lambda d: d.stroke([[1, 1]], camera="cam", window_size=(10, 10)), "camera"),
-    (lambda d: d.stroke([[1, 1]], camera=pv.Camera(), window_size=(0, 10)), "window_size"),
-    (lambda d: d.stroke([[1, 1]], camera=pv.Camera(), window_size="big"), "window_size"),
-    (lambda d: d.stroke([[1, 1]], camera=pv.Camera(), window_size=(10, 10), radius_px=-1), "radius_px"),
-    (lambda d: d.intensities(camera=42), "camera"),
-    (lambda d: d.intensities(lights=[42]), "Spotlight"),
-    (lambda d: d.set_dofs(7, cone=False), "light index"),
-    (lambda d: d.set_dofs(0, cone="no"), "True or False"),
-    (lambda d: d.solve(), "nothing to solve"),
-    (lambda d: (d.paint([1]), d.solve(method="magic")), "method"),
-    (lambda d: (d.paint([1]), d.solve(wobble=3)), "unknown solve option"),
-    (lambda d: (d.paint([1]), d.solve(n_bins=-4)), "n_bins"),
-    (lambda d: (d.paint([1]), d.solve(threshold=float("inf"))), "threshold"),
-    (lambda d: d.repeat_last(), "no earlier input"),
-])
+@pytest.mark.parametrize(
+    "call,message",
+    [
+        (lambda d: d.paint("abc"), "integers"),
+        (lambda d: d.paint([[1, 2], [3, 4]]), "1-D"),
+        (lambda d: d.paint([10**9]), "lie in"),
+        (lambda d: d.paint([-1]), "lie in"),
+        (lambda d: d.paint([1.5]), "integers"),
+        (lambda d: d.paint([1], pen="green"), "pen"),
+        (lambda d: d.paint([1], strength=float("nan")), "strength"),
+        (lambda d: d.paint([1], strength=-2), "strength"),
+        (lambda d: d.stroke([[1, 1]], camera="cam", window_size=(10, 10)), "camera"),
+        (lambda d: d.stroke([[1, 1]], camera=pv.Camera(), window_size=(0, 10)), "window_size"),
+        (lambda d: d.stroke([[1, 1]], camera=pv.Camera(), window_size="big"), "window_size"),
+        (
+            lambda d: d.stroke([[1, 1]], camera=pv.Camera(), window_size=(10, 10), radius_px=-1),
+            "radius_px",
+        ),
+        (lambda d: d.intensities(camera=42), "camera"),
+        (lambda d: d.intensities(lights=[42]), "Spotlight"),
+        (lambda d: d.set_dofs(7, cone=False), "light index"),
+        (lambda d: d.set_dofs(0, cone="no"), "True or False"),
+        (lambda d: d.solve(), "nothing to solve"),
+        (lambda d: (d.paint([1]), d.solve(method="magic")), "method"),
+        (lambda d: (d.paint([1]), d.solve(wobble=3)), "unknown solve option"),
+        (lambda d: (d.paint([1]), d.solve(n_bins=-4)), "n_bins"),
+        (lambda d: (d.paint([1]), d.solve(threshold=float("inf"))), "threshold"),
+        (lambda d: d.repeat_last(), "no earlier input"),
+    ],
+)
 def test_bad_api_calls_raise_named_crayon_errors(call, message):
     d = cv.LightDesigner(SPHERE)
     with pytest.raises(cv.CrayonError, match=message):
         call(d)
 
 
-@pytest.mark.parametrize("kwargs,message", [
-    (dict(backend="cuda"), "backend"),
-    (dict(seed=1.5), "seed"),
-    (dict(material={"shininess": 3}), "unknown material"),
-    (dict(material=cv.Material.__new__(cv.Material) if False else {"ambient": -1}), "ambient"),
-    (dict(material="shiny"), "material"),
-    (dict(lights=42), "lights"),
-    (dict(lights=["spot"]), "Spotlight"),
-])
+@pytest.mark.parametrize(
+    "kwargs,message",
+    [
+        (dict(backend="cuda"), "backend"),
+        (dict(seed=1.5), "seed"),
+        (dict(material={"shininess": 3}), "unknown material"),
+        (dict(material=cv.Material.__new__(cv.Material) if False else {"ambient": -1}), "ambient"),
+        (dict(material="shiny"), "material"),
+        (dict(lights=42), "lights"),
+        (dict(lights=["spot"]), "Spotlight"),
+    ],
+)
 def test_bad_constructor_arguments(kwargs, message):
     with pytest.raises(cv.CrayonError, match=message):
         cv.LightDesigner(SPHERE, **kwargs)
 
 
-@given(st.one_of(st.binary(max_size=300), st.text(max_size=300),
-                 st.recursive(st.none() | st.booleans() | st.floats() | st.integers() | st.text(max_size=8),
-                              lambda kids: st.lists(kids, max_size=4) | st.dictionaries(st.text(max_size=8), kids, max_size=4),
-                              max_leaves=20).map(json.dumps)))
+@given(
+    st.one_of(
+        st.binary(max_size=300),
+        st.text(max_size=300),
+        st.recursive(
+            st.none() | st.booleans() | st.floats() | st.integers() | st.text(max_size=8),
+            lambda kids: (
+                st.lists(kids, max_size=4) | st.dictionaries(st.text(max_size=8), kids, max_size=4)
+            ),
+            max_leaves=20,
+        ).map(json.dumps),
+    )
+)
 def test_hostile_light_files_raise_only_light_file_error(tmp_path_factory, payload):
     path = tmp_path_factory.mktemp("files") / "rig.json"
-    path.write_bytes(payload if isinstance(payload, bytes) else payload.encode("utf-8", "surrogatepass"))
+    path.write_bytes(
+        payload if isinstance(payload, bytes) else payload.encode("utf-8", "surrogatepass")
+    )
     with pytest.raises(cv.LightFileError):
         cv.load_lights(path)
 
 
 # -- the whole pipeline under random input ------------------------------------------------------
 @settings(max_examples=SOLVE_EXAMPLES)
-@given(seed=st.integers(0, 2 ** 16), n_strokes=st.integers(1, 3), method=st.sampled_from(["fast", "paper"]),
-       spec=st.sampled_from([0.0, 0.3]))
+@given(
+    seed=st.integers(0, 2**16),
+    n_strokes=st.integers(1, 3),
+    method=st.sampled_from(["fast", "paper"]),
+    spec=st.sampled_from([0.0, 0.3]),
+)
 def test_random_inputs_solve_stably_and_deterministically(seed, n_strokes, method, spec):
     rng = np.random.default_rng(seed)
     results = []
@@ -330,7 +412,9 @@ def test_random_inputs_solve_stably_and_deterministically(seed, n_strokes, metho
         r = np.random.default_rng(seed)
         for _ in range(n_strokes):
             center = r.integers(SPHERE.n_points)
-            ids = np.flatnonzero(np.linalg.norm(SPHERE.points - SPHERE.points[center], axis=1) < r.uniform(0.05, 0.4))
+            ids = np.flatnonzero(
+                np.linalg.norm(SPHERE.points - SPHERE.points[center], axis=1) < r.uniform(0.05, 0.4)
+            )
             d.paint(ids, r.choice(["bright", "dark"]), strength=float(r.uniform(0.5, 3)))
         before = state(d)
         try:

@@ -15,8 +15,8 @@ from qtpy import QtCore
 from qtpy.QtTest import QTest
 
 import crayon_vtk as cv
+from crayon_vtk.camera import world_to_display
 from crayon_vtk.pixel_probe import read_vertex_pixels
-from crayon_vtk.render import world_to_display
 
 from .conftest import ROOT, mesh_path
 
@@ -32,8 +32,9 @@ NOMOD = QtCore.Qt.KeyboardModifier.NoModifier
 def viewer(xvfb_display, qtbot):
     from crayon_vtk.viewer import CrayonViewer
 
-    win = CrayonViewer(mesh_path("pelvis_left_vhf.ply"), designer_options={"backend": "numpy"},
-                       modal_dialogs=False)
+    win = CrayonViewer(
+        mesh_path("pelvis_left_vhf.ply"), designer_options={"backend": "numpy"}, modal_dialogs=False
+    )
     win.resize(900, 500)
     win.show()
     qtbot.waitExposed(win)
@@ -53,7 +54,9 @@ def _close(win):
 
 def _probe(win):
     p, pm = win.plotter, win.designer.prepared
-    return read_vertex_pixels(p, pm.points, pm.normals, p.camera.position, pm.faces, depth_tolerance=DEPTH_TOL)
+    return read_vertex_pixels(
+        p, pm.points, pm.normals, p.camera.position, pm.faces, depth_tolerance=DEPTH_TOL
+    )
 
 
 def _qt_stroke(win, probe, length=70, n=8):
@@ -64,7 +67,10 @@ def _qt_stroke(win, probe, length=70, n=8):
     centre = np.median(disp[ok], axis=0)
     x0, y0 = disp[ok][np.argmin(np.linalg.norm(disp[ok] - centre, axis=1))]
     h = p.height()
-    return [QtCore.QPoint(int(x), int(h - 1 - y0)) for x in np.linspace(x0 - length / 2, x0 + length / 2, n)]
+    return [
+        QtCore.QPoint(int(x), int(h - 1 - y0))
+        for x in np.linspace(x0 - length / 2, x0 + length / 2, n)
+    ]
 
 
 def _drag(widget, points):
@@ -161,7 +167,12 @@ def test_dof_check_boxes_reach_the_designer(viewer):
     boxes = viewer.lights_panel.dof_boxes[0]
     assert set(boxes) == {"position", "direction", "intensity", "cone"}
     boxes["position"].setChecked(False)
-    assert viewer.designer.dofs(0) == {"position": False, "direction": True, "intensity": True, "cone": True}
+    assert viewer.designer.dofs(0) == {
+        "position": False,
+        "direction": True,
+        "intensity": True,
+        "cone": True,
+    }
     boxes["position"].setChecked(True)
     assert viewer.designer.dofs(0)["position"] is True
 
@@ -203,7 +214,9 @@ def test_default_mesh_is_the_embedded_frog(xvfb_display, qtbot):
         _close(win)
 
 
-def test_run_viewer_runs_the_event_loop_and_rejects_non_meshes(xvfb_display, qtbot, tmp_path, capsys):
+def test_run_viewer_runs_the_event_loop_and_rejects_non_meshes(
+    xvfb_display, qtbot, tmp_path, capsys
+):
     from qtpy import QtWidgets
 
     from crayon_vtk.viewer import CrayonViewer, run_viewer

@@ -24,7 +24,9 @@ START_TIMEOUT_S = 20.0
 
 def _unavailable(reason: str):
     if os.environ.get("CI", "").lower() == "true":
-        pytest.fail(f"{reason}; CI=true requires the Qt viewer tests to run (install Debian package xvfb)")
+        pytest.fail(
+            f"{reason}; CI=true requires the Qt viewer tests to run (install Debian package xvfb)"
+        )
     pytest.skip(reason)
 
 
@@ -38,8 +40,22 @@ def _start_xvfb(exe: str) -> tuple[subprocess.Popen, str]:
     """Start Xvfb on a free display chosen by the server itself (``-displayfd``)."""
     read_fd, write_fd = os.pipe()
     proc = subprocess.Popen(
-        _die_with_parent([exe, "-displayfd", str(write_fd), "-screen", "0", SCREEN, "-nolisten", "tcp", "-noreset"]),
-        pass_fds=(write_fd,), stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
+        _die_with_parent(
+            [
+                exe,
+                "-displayfd",
+                str(write_fd),
+                "-screen",
+                "0",
+                SCREEN,
+                "-nolisten",
+                "tcp",
+                "-noreset",
+            ]
+        ),
+        pass_fds=(write_fd,),
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
     )
     os.close(write_fd)
     number = b""
@@ -76,7 +92,9 @@ def xvfb_display():
     if not os.environ.get("DISPLAY"):
         exe = shutil.which("Xvfb")
         if exe is None:
-            _unavailable("Xvfb not found and DISPLAY is not set: the Qt viewer tests need an X display")
+            _unavailable(
+                "Xvfb not found and DISPLAY is not set: the Qt viewer tests need an X display"
+            )
         try:
             proc, display = _start_xvfb(exe)
         except (OSError, RuntimeError) as exc:

@@ -74,14 +74,22 @@ def make_backend(name: str, n_vertices: int, render_window=None) -> ObjectiveBac
     if name == "gpu":
         return _gpu(render_window)
     if n_vertices < GPU_CROSSOVER_VERTICES:  # read at call time: assignable
-        log.info("backend auto -> numpy: %d sample vertices < GPU crossover %d", n_vertices, GPU_CROSSOVER_VERTICES)
+        log.info(
+            "backend auto -> numpy: %d sample vertices < GPU crossover %d",
+            n_vertices,
+            GPU_CROSSOVER_VERTICES,
+        )
         return NumpyBackend()
     try:
         backend = _gpu(render_window)
     except BackendUnavailableError as exc:
         log.info("backend auto -> numpy: GPU backend unavailable (%s)", exc)
         return NumpyBackend()
-    log.info("backend auto -> gpu: %d sample vertices >= GPU crossover %d", n_vertices, GPU_CROSSOVER_VERTICES)
+    log.info(
+        "backend auto -> gpu: %d sample vertices >= GPU crossover %d",
+        n_vertices,
+        GPU_CROSSOVER_VERTICES,
+    )
     return backend
 
 

@@ -3,8 +3,8 @@
 Each sample vertex is one texel of a square power-of-two float texture. One fragment pass
 (``glsl/shade_fs.glsl``) evaluates :func:`crayon_vtk.shading.shade` per texel and writes
 ``w |seen(c, t) - t|`` (as :func:`~crayon_vtk.backends.numpy_backend.seen`: c clamped at 1
-against a saturated target t = 1) into R for hit vertices and G for the V_other sample; a 2x2 sum pass
-(``glsl/reduce_fs.glsl``) then halves the texture ``log2(side)`` (= log4 of the texel count)
+against a saturated target t = 1) into R for hit vertices and G for the V_other sample; a 2x2
+sum pass (``glsl/reduce_fs.glsl``) then halves the texture ``log2(side)`` (log4 of the texel count)
 times, and only the final 1x1 texel is read back. Padding texels write 0.
 
 Everything goes through VTK's own OpenGL layer (``vtkTextureObject``,
@@ -77,11 +77,14 @@ def _require_context(window) -> None:
         window.Initialize()
     version = gl_version(window)
     if not window.GetInitialized() or version == (0, 0):
-        raise BackendUnavailableError(f"no OpenGL context could be created ({window.GetClassName()})")
+        raise BackendUnavailableError(
+            f"no OpenGL context could be created ({window.GetClassName()})"
+        )
     if version < MIN_GL_VERSION:
         need = ".".join(map(str, MIN_GL_VERSION))
         raise BackendUnavailableError(
-            f"OpenGL {version[0]}.{version[1]} context ({window.GetClassName()}); the GPU backend needs >= {need}"
+            f"OpenGL {version[0]}.{version[1]} context ({window.GetClassName()}); the GPU backend "
+            f"needs >= {need}"
         )
 
 
@@ -105,7 +108,11 @@ def _fill_texture(tex, side: int, comps: int, data: np.ndarray | None) -> None:
     tex.SetMagnificationFilter(vtk.vtkTextureObject.Nearest)
     tex.SetWrapS(vtk.vtkTextureObject.ClampToEdge)
     tex.SetWrapT(vtk.vtkTextureObject.ClampToEdge)
-    ok = tex.Allocate2D(side, side, comps, _FLOAT) if data is None else tex.Create2DFromRaw(side, side, comps, _FLOAT, data)
+    ok = (
+        tex.Allocate2D(side, side, comps, _FLOAT)
+        if data is None
+        else tex.Create2DFromRaw(side, side, comps, _FLOAT, data)
+    )
     if not ok:
         raise BackendUnavailableError(f"could not allocate a {side}x{side}x{comps} float texture")
 
@@ -133,7 +140,9 @@ class _Target:
         finally:
             fbo.RestorePreviousBindingsAndBuffers()
         if not complete:
-            raise BackendUnavailableError(f"a {side}x{side} float framebuffer is not renderable here")
+            raise BackendUnavailableError(
+                f"a {side}x{side} float framebuffer is not renderable here"
+            )
         return cls(tex, fbo, side)
 
     def release(self, window) -> None:
@@ -219,7 +228,9 @@ class _Pass:
         if self.program is None or not self.program.GetCompiled():
             self.program = cache.ReadyShaderProgram(self.vertex, self.fragment, "")
             if self.program is None or not self.program.GetCompiled():
-                raise BackendUnavailableError(f"GPU objective shader failed to compile: {self._error()}")
+                raise BackendUnavailableError(
+                    f"GPU objective shader failed to compile: {self._error()}"
+                )
         else:
             cache.ReadyShaderProgram(self.program)
         if not self._vao_ready:
@@ -243,9 +254,17 @@ class _Pass:
 
 
 def _defines(effects: Effects, intensity: bool, has_base: bool) -> str:
-    names = [n for n, on in (("SPECULAR", effects.specular), ("CONE", effects.cone),
-                             ("ATTENUATION", effects.attenuation), ("OUTPUT_INTENSITY", intensity),
-                             ("HAS_BASE", has_base)) if on]
+    names = [
+        n
+        for n, on in (
+            ("SPECULAR", effects.specular),
+            ("CONE", effects.cone),
+            ("ATTENUATION", effects.attenuation),
+            ("OUTPUT_INTENSITY", intensity),
+            ("HAS_BASE", has_base),
+        )
+        if on
+    ]
     return "\n".join([f"#define MAX_LIGHTS {MAX_LIGHTS}"] + [f"#define {n}" for n in names])
 
 
@@ -325,7 +344,8 @@ class GpuBackend(ObjectiveBackend):
         side = texture_side(problem.n)
         if side > self.max_side:
             raise ValueError(
-                f"{problem.n} vertices need a {side}x{side} texture; this GL allows {self.max_side}x{self.max_side}"
+                f"{problem.n} vertices need a {side}x{side} texture; this GL allows "
+                f"{self.max_side}x{self.max_side}"
             )
         with self._context():
             if self._buffers is None or self._buffers.side != side:
@@ -392,14 +412,26 @@ class GpuBackend(ObjectiveBackend):
 
     def _shade_pass(self, lights, start, stop, softness, intensity, base, target) -> None:
         p = self.problem
-        key = ("shade", p.effects.specular, p.effects.cone, p.effects.attenuation, intensity, base is not None)
+        key = (
+            "shade",
+            p.effects.specular,
+            p.effects.cone,
+            p.effects.attenuation,
+            intensity,
+            base is not None,
+        )
         program = self._pass(key).bind()
         m = p.material
         program.SetUniformi("u_n", p.n)
         program.SetUniformi("u_side", target.side)
         program.SetUniformi("u_m", stop - start)
-        for name, value in (("u_ambient", m.ambient), ("u_diffuse", m.diffuse), ("u_specular", m.specular),
-                            ("u_power", m.specular_power), ("u_softness", softness)):
+        for name, value in (
+            ("u_ambient", m.ambient),
+            ("u_diffuse", m.diffuse),
+            ("u_specular", m.specular),
+            ("u_power", m.specular_power),
+            ("u_softness", softness),
+        ):
             program.SetUniformf(name, float(value))
         if stop > start:
             for name, (comps, values) in _light_uniforms(lights, start, stop).items():
@@ -529,7 +561,9 @@ class _BoundContext:
         if not b.window.GetInitialized():
             raise BackendUnavailableError("the render window was finalised (plotter closed?)")
         if threading.get_ident() != b.thread:
-            raise BackendUnavailableError("the GPU backend's GL context belongs to the thread that created it")
+            raise BackendUnavailableError(
+                "the GPU backend's GL context belongs to the thread that created it"
+            )
         b.window.PushContext()
         self.state = b.window.GetState()
         self.state.Push()

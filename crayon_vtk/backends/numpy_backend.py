@@ -34,7 +34,16 @@ class NumpyBackend(ObjectiveBackend):
 
     def _shade(self, lights, softness, weights=None):
         p = self.problem
-        return shade(p.points, p.normals, lights, p.material, p.eye, p.effects, softness=softness, weights=weights)
+        return shade(
+            p.points,
+            p.normals,
+            lights,
+            p.material,
+            p.eye,
+            p.effects,
+            softness=softness,
+            weights=weights,
+        )
 
     def intensities(self, lights: LightArrays, softness: float = 0.0) -> np.ndarray:
         return self._shade(lights, softness)
