@@ -19,6 +19,7 @@ from .light_file import load_lights, save_lights
 from .material import Material
 from .mesh import PreparedMesh
 from .shading import Effects
+from .solver import SolveOptions, SolveResult
 from .spotlight import Spotlight
 
 __version__ = "0.1.0"
@@ -37,6 +38,8 @@ __all__ = [
     "Material",
     "PreparedMesh",
     "SolveError",
+    "SolveOptions",
+    "SolveResult",
     "Spotlight",
     "load_lights",
     "save_lights",

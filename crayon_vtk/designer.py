@@ -3,27 +3,23 @@ the numerics live in their own modules (mesh, shading, strokes, target, solver).
 
 from __future__ import annotations
 
-import math
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 from threadpoolctl import threadpool_limits
 
-from .backends.base import Problem
 from .errors import InvalidArgumentError, InvalidLightError, SolveError
 from .light_file import save_lights
-from .light_sphere import LightSphere
 from .material import Material
 from .mesh import PreparedMesh
 from .objective import DOF_KINDS
+from .problem import build_problem
 from .render import mesh_actor, set_scene_lights
-from .sampling import srn_sample
 from .shading import Effects, Frame, LightArrays, shade
-from .solver import SolveOptions, SolveResult, merge_lights, staged_solve
+from .solver import SolveOptions, SolveResult, staged_solve
 from .spotlight import Spotlight, default_spotlight
-from .strokes import MAX_STRENGTH, stroke_from_ids, stroke_from_screen
-from .target import build_target
+from .strokes import stroke_from_ids, stroke_from_screen
 
 BACKENDS = ("auto", "numpy", "gpu")
 
@@ -309,186 +305,71 @@ class LightDesigner:
 
     def _solve(self, strokes, opts: SolveOptions, progress) -> SolveResult:
         t0 = time.perf_counter()
-        pm, frame = self.prepared, self.frame
-        rng = np.random.default_rng(self.seed)
         # New lights are spotlights: the cone test is simulated as soon as one may be added.
         effects = self.effects()
         if opts.max_new_lights > 0 and not effects.cone:
-            effects = Effects(specular=effects.specular, cone=True, attenuation=effects.attenuation)
-        current = self.intensities(camera=None)
-        field_ = build_target(current, strokes, pm, falloff=opts.falloff, max_strength=MAX_STRENGTH)
-        warnings = []
-        if len(field_.conflicts):
-            warnings.append(
-                f"{len(field_.conflicts)} vertices painted both bright and dark: left unchanged, "
-                "not averaged"
-            )
-        if field_.adjacent_conflicts:
-            warnings.append(
-                f"bright and dark strokes touch along {field_.adjacent_conflicts} edges: "
-                "conflicting input"
-            )
-        hits = field_.hit_ids
-        if len(hits) == 0:
-            raise SolveError(
-                "every painted vertex is painted both bright and dark: no consistent target"
-            )
-        others = srn_sample(
-            pm.points - pm.center, hits, pm.edges, opts.n_other, rng, exclude=self._past_hits
+            effects = replace(effects, cone=True)
+        problem = build_problem(
+            self.prepared,
+            self.frame,
+            strokes=strokes,
+            current=self.intensities(),
+            material=self.material,
+            eye=self.eye,
+            effects=effects,
+            options=opts,
+            rng=np.random.default_rng(self.seed),
+            past_hits=self._past_hits,
         )
-        kept = np.setdiff1d(self._past_hits, hits)  # earlier inputs' results are retained
-        other = np.concatenate([others, kept]).astype(int)
-        # f_change is a mean over V_h: a seeded subsample estimates it at a cost that does not
-        # grow with the mesh's resolution (compliance is still judged on every hit vertex).
-        pick = np.arange(len(hits))
-        if len(hits) > opts.max_hits:
-            pick = np.sort(rng.choice(len(hits), size=opts.max_hits, replace=False))
-        hit_ids, hit_sign = hits[pick], field_.hit_sign[pick]
-        ids = np.concatenate([hit_ids, other])
-        weights = np.concatenate(
-            [
-                np.full(len(hit_ids), 0.7 / len(hit_ids)),
-                np.full(len(other), 0.1 / max(len(other), 1)),
-            ]
-        )
-        groups = np.concatenate([np.zeros(len(hit_ids), int), np.ones(len(other), int)])
-        problem = Problem(
-            frame.to_local(pm.points[ids]),
-            pm.normals[ids],
-            field_.target[ids],
-            weights,
-            groups,
-            self.material,
-            frame.to_local(self.eye),
-            effects,
-        )
-        backend = self._backend(len(ids))
-        backend.set_problem(problem)
+        backend = self._backend(problem.backend_problem.n)
+        backend.set_problem(problem.backend_problem)
         evals0 = backend.evaluations
-
-        def make_sphere(rig):
-            """Bins scored by the hit vertices and, where ``rig`` left parts of V_other below
-            their target (moved lights), by those deficits as implicit bright strokes."""
-            sel = np.arange(len(hit_ids))
-            vis = None
-            if opts.visibility == "rays" or (opts.visibility == "auto" and effects.shadows):
-                from .visibility import bin_visibility
-
-                sel = np.sort(rng.choice(len(hit_ids), size=min(len(hit_ids), 32), replace=False))
-                vis = bin_visibility(pm, hit_ids[sel], opts.n_bins)
-            ids_, signs, weights_ = hit_ids[sel], hit_sign[sel], np.ones(len(sel))
-            c = np.minimum(backend.intensities(LightArrays.from_spotlights(rig, frame)), 1.0)
-            deficit = (problem.targets - c)[len(hit_ids) :]
-            low = np.flatnonzero(deficit > 0.05)
-            if len(low):
-                ids_ = np.concatenate([ids_, other[low]])
-                signs = np.concatenate([signs, np.ones(len(low))])
-                weights_ = np.concatenate(
-                    [
-                        weights_,
-                        np.minimum(deficit[low] / 0.2, 1.5) * len(sel) / max(len(other), 1) * 3,
-                    ]
-                )
-                if vis is not None:
-                    vis = np.vstack([vis, np.ones((len(low), vis.shape[1]))])
-            return LightSphere.score(
-                pm.center,
-                pm.sphere_radius,
-                pm.points[ids_],
-                pm.normals[ids_],
-                signs,
-                opts.n_bins,
-                vis,
-                weights_,
-            )
-
-        def compliance(rig):
-            return self._compliance(rig, strokes, field_, current, opts)
-
         out = staged_solve(
-            self._lights, self._dofs, frame, backend, make_sphere, opts, compliance, progress
+            self._lights,
+            self._dofs,
+            frame=self.frame,
+            backend=backend,
+            problem=problem,
+            options=opts,
+            progress=progress,
         )
-        rig, dofs = out["lights"], out["dofs"]
-        removed = out["removed"]
-        if opts.max_lights is not None and len(rig) > opts.max_lights:
-            n_before = len(rig)
-            rig = merge_lights(rig, opts.max_lights)
-            dofs = [{k: True for k in DOF_KINDS} for _ in rig]
-            removed += n_before - len(rig)
-            warnings.append(f"merged {n_before} lights into {len(rig)} (max_lights)")
-        warnings += out["warnings"]
-        f0, f = out["history"][0], out["f"]
-        accepted = True
+        warnings = problem.warnings + out.warnings
         finite = all(
             np.all(np.isfinite(np.r_[s.position, s.focal_point, s.intensity, s.cone_angle]))
-            for s in rig
+            for s in out.lights
         )
-        if not finite or not np.isfinite(f):
+        accepted = True
+        if not finite or not np.isfinite(out.f):
             accepted = False
             warnings.append("rejected: the solve produced non-finite values; lights unchanged")
-        elif not f < f0 - 1e-12 and opts.max_lights is None:
+        elif not out.f < out.history[0] - 1e-12 and opts.max_lights is None:
             accepted = False
             warnings.append("rejected: f did not decrease; lights unchanged")
         result = SolveResult(
-            lights=rig,
-            objective=f,
-            history=out["history"],
+            lights=out.lights if accepted else list(self._lights),
+            objective=out.f,
+            history=out.history,
             seconds=0.0,
-            stages=out["stages"],
-            added=out["added"],
-            removed=removed,
+            stages=out.stages,
+            added=out.added,
+            removed=out.removed,
             effects=effects,
             backend=backend.name,
             warnings=warnings,
-            success=out["success"] and accepted,
-            compliance=out["compliance"],
+            success=out.success and accepted,
+            compliance=out.compliance,
             evaluations=backend.evaluations - evals0,
             method=opts.method,
             accepted=accepted,
         )
         if accepted:
-            self._lights = list(rig)
-            self._dofs = [dict(d) for d in dofs]
-            self._past_hits = np.union1d(self._past_hits, hits)
+            self._lights = list(out.lights)
+            self._dofs = [dict(d) for d in out.dofs]
+            self._past_hits = np.union1d(self._past_hits, problem.field.hit_ids)
             self._push_state(tuple(strokes))
             self.pending_strokes = []
-        else:
-            result.lights = list(self._lights)
         result.seconds = time.perf_counter() - t0
         return result
-
-    def _compliance(self, rig, strokes, field_, current, opts):
-        """Fraction of each stroke's (and pen's) painted vertices that moved as asked."""
-        pm = self.prepared
-        hits = field_.hit_ids
-        arrays = LightArrays.from_spotlights(rig, self.frame)
-        c = np.clip(
-            shade(
-                self.frame.to_local(pm.points[hits]),
-                pm.normals[hits],
-                arrays,
-                self.material,
-                self.frame.to_local(self.eye),
-                Effects.for_scene(rig, self.material),
-            ),
-            0.0,
-            1.0,
-        )
-        moved = field_.hit_sign * (c - current[hits])
-        asked = np.abs(field_.requested)
-        good = np.where(asked > 0.01, moved >= opts.compliance_margin * asked, moved >= -0.01)
-        index = {v: i for i, v in enumerate(hits)}
-        report = {}
-        for k, s in enumerate(strokes):
-            sel = [index[v] for v in s.ids if v in index]
-            report[f"stroke {k} ({s.pen})"] = float(np.mean(good[sel])) if sel else math.nan
-        ok = True
-        for pen, sign in (("bright", 1.0), ("dark", -1.0)):
-            sel = field_.hit_sign == sign
-            if sel.any():
-                report[pen] = float(np.mean(good[sel]))
-                ok &= report[pen] >= opts.compliance_floor
-        return report, ok
 
     def _backend(self, n_vertices: int):
         # "auto" decides again when the problem outgrows the numpy choice made for a smaller one

@@ -14,7 +14,8 @@ def equal_area_bins(n_bins: int = 400) -> np.ndarray:
 
     Bands uniform in z (Archimedes: equal z-extent means equal area) times equal azimuth
     slices, so no bin crowds at the poles. ``n_bins`` is rounded to ``n_z * n_phi`` with
-    ``n_z ~ sqrt(n_bins / 2)`` (bins roughly square at the equator).
+    ``n_z = sqrt(n_bins / pi)``, so an equatorial bin's height ``2 / n_z`` equals its width
+    ``2 pi / n_phi`` (bins roughly square at the equator).
     """
     n_z = max(2, int(round(np.sqrt(n_bins / np.pi))))
     n_phi = max(3, int(round(n_bins / n_z)))
@@ -56,8 +57,9 @@ class LightSphere:
     ):
         """Score bins from the hit vertices (paper 4.3).
 
-        A bright vertex adds ``w * max(0, n.q)`` to a bin and a dark one ``(1 - w)(1 - n.q)``
-        (as published), with ``q`` the unit vector from the vertex to the bin centre and
+        A bright vertex adds ``w * max(0, n.q)`` to a bin (the paper's ``w n.q``, clamped so a
+        bin behind the surface subtracts nothing) and a dark one ``(1 - w)(1 - n.q)`` (as
+        published), with ``q`` the unit vector from the vertex to the bin centre and
         ``w`` in [0, 1] the visibility of the bin from the vertex. ``visibility=None`` means
         ``w = 1`` everywhere, which is what VTK's shadowless rendering does: every bin lights
         the vertex, so a dark vertex then adds nothing (no new light can darken it; the

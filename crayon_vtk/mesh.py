@@ -7,8 +7,6 @@ from pathlib import Path
 
 import numpy as np
 import pyvista as pv
-from scipy import sparse
-from scipy.sparse import csgraph
 
 from .errors import InvalidMeshError
 
@@ -109,9 +107,11 @@ def _orient(points, faces):
     component is flipped when its signed volume is negative, an open one when most of its
     area faces towards the component's centroid (the heuristic of a viewer looking from outside).
     """
-    import vtk
+    from scipy import sparse
+    from scipy.sparse import csgraph
+    from vtkmodules.vtkFiltersCore import vtkPolyDataNormals
 
-    alg = vtk.vtkPolyDataNormals()
+    alg = vtkPolyDataNormals()
     alg.SetInputData(pv.PolyData.from_regular_faces(points, faces))
     alg.ComputePointNormalsOff()
     alg.ComputeCellNormalsOn()
@@ -287,9 +287,9 @@ class PreparedMesh:
     @cached_property
     def locator(self):
         """A built ``vtkCellLocator`` over :attr:`polydata` (for ray casts and picking)."""
-        import vtk
+        from vtkmodules.vtkCommonDataModel import vtkCellLocator
 
-        loc = vtk.vtkCellLocator()
+        loc = vtkCellLocator()
         loc.SetDataSet(self.polydata)
         loc.BuildLocator()
         return loc

@@ -1,5 +1,6 @@
-"""The paper's objective f(X) = 0.7 f_change + 0.1 f_retain + 0.2 f_barrier (section 4.2)
-over a parametrised rig, with analytic gradients through the forward model."""
+"""The paper's objective f(X) = w1 f_change + w2 f_retain + w3 f_barrier (section 4.2, the
+weights in :data:`PAPER_WEIGHTS`) over a parametrised rig, with analytic gradients through the
+forward model."""
 
 from __future__ import annotations
 
@@ -9,6 +10,19 @@ import numpy as np
 
 from .shading import Frame, LightArrays
 from .spotlight import Spotlight
+
+
+@dataclass(frozen=True)
+class PaperWeights:
+    """The weights [w1, w2, w3] of f = w1 f_change + w2 f_retain + w3 f_barrier (paper eq. 1)."""
+
+    change: float = 0.7
+    retain: float = 0.1
+    barrier: float = 0.2
+
+
+#: The paper's weights, used for all its results; defined here only.
+PAPER_WEIGHTS = PaperWeights()
 
 DOF_KINDS = ("position", "direction", "intensity", "cone")
 #: Designed cone half-angles stay inside VTK's spot range.
@@ -52,7 +66,7 @@ class RigParameters:
     for new lights) in polar angles ``(theta, phi)``, and its direction is a unit vector in
     polar angles ``(theta_dir, phi_dir)``: the paper's DOFs. Each light gets its own rotated
     chart in which it starts on the equator, so the azimuth derivative never vanishes at a
-    pole (DESIGN.md section 6). Intensity and cone (radians) complete the DOFs.
+    pole. Intensity and cone (radians) complete the DOFs.
 
     Parameters
     ----------
@@ -213,11 +227,13 @@ class RigParameters:
 class Objective:
     """f(x) for one problem and one parametrised rig.
 
-    ``weights`` are the paper's [w1, w2, w3] = [0.7, 0.1, 0.2]; w1 and w2 are already folded
+    The paper's w1 and w2 (:data:`PAPER_WEIGHTS`) are already folded
     into the backend problem's per-vertex weights.
     """
 
-    def __init__(self, backend, params: RigParameters, barrier_weight: float = 0.2):
+    def __init__(
+        self, backend, params: RigParameters, barrier_weight: float = PAPER_WEIGHTS.barrier
+    ):
         self.backend = backend
         self.params = params
         self.barrier_weight = barrier_weight

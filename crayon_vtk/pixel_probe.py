@@ -97,9 +97,9 @@ def read_vertex_pixels(
 
 
 def _depth_buffer(plotter, w, h) -> np.ndarray:
-    import vtk
-    from vtk.util.numpy_support import vtk_to_numpy
+    from vtkmodules.util.numpy_support import vtk_to_numpy
+    from vtkmodules.vtkCommonCore import vtkFloatArray
 
-    arr = vtk.vtkFloatArray()
+    arr = vtkFloatArray()
     plotter.ren_win.GetZbufferData(0, 0, w - 1, h - 1, arr)
     return vtk_to_numpy(arr).reshape(h, w)

@@ -11,7 +11,7 @@ def first_hits(locator, starts, ends) -> tuple[np.ndarray, np.ndarray]:
     """The first surface hit on each segment ``starts[i] -> ends[i]``.
 
     VTK 9.7 has no batched ray API; one ``IntersectWithLine`` per segment through a built
-    ``vtkCellLocator`` runs at about 150k rays/s from Python (DESIGN.md section 4).
+    ``vtkCellLocator`` runs at about 150k rays/s from Python (measured on 2 cores).
 
     Parameters
     ----------

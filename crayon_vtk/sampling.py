@@ -3,12 +3,13 @@
 from __future__ import annotations
 
 import numpy as np
-from scipy import sparse
-from scipy.sparse import csgraph
 
 
 def hit_regions(hit_ids, edges, n_points: int) -> list[np.ndarray]:
     """Contiguous groups of hit vertices (connected through mesh edges among themselves)."""
+    from scipy import sparse
+    from scipy.sparse import csgraph
+
     hit_ids = np.asarray(hit_ids)
     is_hit = np.zeros(n_points, bool)
     is_hit[hit_ids] = True

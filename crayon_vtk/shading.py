@@ -1,7 +1,7 @@
 """Forward lighting model: VTK's OpenGL2 per-fragment formula, per vertex, with derivatives.
 
 For a vertex x with unit normal N seen from eye E, each positional light j contributes
-(DESIGN.md section 4, read from VTK's shader and checked against its pixels)::
+(read from VTK's OpenGL2 polydata shader and checked against its pixels to 0.5/255)::
 
     L   = (x - p_j) / |x - p_j|             d = |x - p_j|
     att = 1 / (c0 + c1 d + c2 d^2)          (only when attenuation is not (1, 0, 0))

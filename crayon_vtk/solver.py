@@ -8,43 +8,81 @@ import time
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy import optimize
 
-from .objective import DOF_KINDS, Objective, RigParameters
+from .objective import DOF_KINDS, PAPER_WEIGHTS, Objective, RigParameters
 
 METHODS = ("fast", "paper")
 
 
 @dataclass
 class SolveOptions:
-    """Knobs of a solve (defaults are the paper's where it gives one).
+    """Knobs of a solve (the paper's values where it gives one).
 
     Attributes
     ----------
-    method : {"fast", "paper"}
+    method : {"fast", "paper"}, default: "fast"
         ``"paper"``: conjugate gradients with central differences and the paper's one-sided
         rules on the exact objective. ``"fast"``: L-BFGS-B with analytic gradients of a
         smoothed objective (smooth spot edge sharpened in steps, smoothed |.|), bounds in
         place of the barrier; every stage is judged on the exact objective.
-    threshold : float
-        T_f, success when f falls below it (0.2).
-    compliance_floor : float
+    threshold : float, default: 0.2
+        T_f: success needs f below it (paper 4.4).
+    compliance_floor : float, default: 0.8
         Success also needs this fraction of each pen's painted vertices to move the asked
         way by ``compliance_margin`` of the asked change (f < T_f alone can pass while a
         stroke is largely unmet).
-    stage1_dofs : tuple of str
+    compliance_margin : float, default: 0.25
+        Fraction of the asked change a painted vertex must achieve to count as complying.
+    retain_tolerance : float, default: 0.08
+        Success also needs the mean |c - t| over V_other to stay below this: the rest of
+        the model keeps its look. Moving existing lights (stage 1) is kept outright only
+        within half of it; otherwise it competes with new lights as a candidate.
+    max_new_lights : int, default: 5
+        Lights the greedy stage may add (paper 4.4).
+    hot_spot_k : float, default: 0.4
+        K: the greedy stage stops when std/max of the bin scores exceeds it (paper 4.4).
+    n_bins : int, default: 400
+        Bins of the sphere of lights (paper 4.3).
+    n_other : int, default: 2000
+        Expected size of the V_other sample (paper 5.2).
+    max_hits : int, default: 2000
+        Largest V_h the objective evaluates; more hit vertices are subsampled (seeded).
+    visibility : {"auto", "off", "rays"}, default: "auto"
+        Bin visibility w of the sphere score: ``"rays"`` casts rays, ``"off"`` takes w = 1,
+        ``"auto"`` casts rays only when shadows are simulated.
+    aim : {"hits", "center"}, default: "hits"
+        Where a new light points: the hit vertices that scored its bin (with a cone just
+        covering them), or the paper's sphere centre with a 10 degree cone.
+    max_iter : int, default: 60
+        Iterations per optimisation stage.
+    tol : float, default: 3e-6
+        Relative decrease of f at which L-BFGS-B stops (``"fast"``).
+    cg_gtol : float, default: 1e-5
+        Gradient norm at which conjugate gradients stop (``"paper"``).
+    softness_schedule : tuple of float, default: (0.03, 0.0)
+        Widths (cosine units) of the smoothed spot edge, one L-BFGS-B run each (``"fast"``);
+        the last 0 is VTK's hard cut-off.
+    abs_eps : float, default: 1e-3
+        Smoothing of |.| in the fast method's data terms.
+    fd_step : float, default: 1e-3
+        Central-difference step of the paper method.
+    falloff : float, default: 0.05
+        Radius of the target field's falloff around the hits, as a fraction of the
+        bounding-box diagonal (paper 4.1).
+    max_lights : int or None, default: None
+        Merge the rig down to this many lights after the solve (paper 5.3).
+    prune_intensity : float, default: 0.01
+        Lights the solve dims below this are removed when that does not raise f.
+    stage1_dofs : tuple of str, default: all of ``DOF_KINDS``
         DOFs of the existing lights in stage 1. The paper moves only position and intensity;
         by default direction and cone move too, which darkens a stroke by re-aiming the key
         light with half the change elsewhere (measured on the pelvis: mean far-field change
         0.038 instead of 0.076). ``("position", "intensity")`` is the paper's stage 1.
-    tol : float
-        Relative decrease of f at which L-BFGS-B stops (``"fast"``).
-    cg_gtol : float
-        Gradient norm at which conjugate gradients stop (``"paper"``).
-    retain_tolerance : float
-        Success also needs the mean |c - t| over V_other to stay below this: the rest of
-        the model keeps its look. Moving existing lights (stage 1) is kept outright only
-        within half of it; otherwise it competes with new lights as a candidate.
+    min_gain : float, default: 5e-4
+        A new light is kept only when it lowers f by at least this.
+    max_deletions_in_a_row : int, default: 2
+        The greedy stage stops after this many deleted lights in a row (the paper's
+        "thrashing", section 7).
     """
 
     method: str = "fast"
@@ -202,8 +240,10 @@ def paper_gradient(fun, x, f0, step):
 def minimize_stage(objective: Objective, options: SolveOptions, tick=None):
     """Minimise f over the enabled DOFs; returns ``(x, f_exact)`` of the best point seen.
 
-    ``tick()`` is called after every iteration (a viewer pumps its event loop there).
+    ``tick()`` is called after every iteration (progress reports; a cancel can raise there).
     """
+    from scipy import optimize  # scipy loads on the first solve, not on import
+
     callback = (lambda *args: tick()) if tick is not None else None
     params = objective.params
     x0 = params.x0()
@@ -264,197 +304,315 @@ def minimize_stage(objective: Objective, options: SolveOptions, tick=None):
     return best[0], best[1]
 
 
+@dataclass(frozen=True)
+class Candidate:
+    """A rig the staged solve may end with.
+
+    Attributes
+    ----------
+    lights : list of Spotlight
+    dofs : list of dict, per light ``{kind: bool}``
+    f : float, exact objective
+    added : int, lights the greedy stage added to reach it
+    success : bool, the stopping test's verdict
+    path : tuple of float, f after each kept stage on the way (for the history)
+    """
+
+    lights: list
+    dofs: list
+    f: float
+    added: int = 0
+    success: bool = False
+    path: tuple = ()
+
+
+@dataclass
+class StagedResult:
+    """What :func:`staged_solve` returns.
+
+    Attributes
+    ----------
+    lights : list of Spotlight, the chosen rig (merged to ``max_lights`` when set)
+    dofs : list of dict
+    f : float, final exact objective
+    history : list of float, f at the start and after every accepted stage
+    stages : list of StageReport
+    added, removed : int
+    success : bool, threshold, compliance floor and retain tolerance all met
+    compliance : dict, see :meth:`crayon_vtk.problem.SolveProblem.compliance`
+    warnings : list of str
+    """
+
+    lights: list
+    dofs: list
+    f: float
+    history: list
+    stages: list
+    added: int
+    removed: int
+    success: bool
+    compliance: dict
+    warnings: list
+
+
+class _Progress:
+    """The caller's ``progress(stage, fraction)``, also called once per optimiser iteration
+    with the current stage so a GUI stays live (and can cancel)."""
+
+    def __init__(self, callback):
+        self.callback = callback
+        self.stage, self.fraction = "start", 0.0
+
+    def __call__(self, stage: str, fraction: float) -> None:
+        self.stage, self.fraction = stage, fraction
+        if self.callback is not None:
+            self.callback(stage, fraction)
+
+    def tick(self) -> None:
+        self.callback(self.stage, self.fraction)
+
+
+@dataclass
+class _Solve:
+    """The fixed parts of one staged solve, passed to the stage functions."""
+
+    backend: object
+    frame: object
+    problem: object  # SolveProblem
+    options: SolveOptions
+    progress: _Progress
+    stages: list = field(default_factory=list)
+
+    def objective(self, rig, kinds) -> Objective:
+        return Objective(self.backend, RigParameters(rig, self.frame, kinds))
+
+    def f(self, rig) -> float:
+        """Exact f of a fixed rig."""
+        return self.objective(rig, [set()] * len(rig))(np.zeros(0))
+
+    def retain_error(self, rig) -> float:
+        """Mean |c - t| over V_other."""
+        terms = self.objective(rig, [set()] * len(rig)).terms(np.zeros(0))
+        return float(terms[1] / PAPER_WEIGHTS.retain)
+
+    def judge(self, rig, f: float) -> tuple[dict, bool]:
+        """The stopping test: f below T_f, every pen's strokes met, the rest kept."""
+        report, ok = self.problem.compliance(self.backend, rig)
+        opts = self.options
+        return report, f < opts.threshold and ok and self.retain_error(rig) <= opts.retain_tolerance
+
+    def minimize(self, rig, kinds):
+        """Optimise ``kinds`` of ``rig``; returns (rig, f, evaluations, seconds)."""
+        t, e0 = time.perf_counter(), self.backend.evaluations
+        obj = self.objective(rig, kinds)
+        tick = self.progress.tick if self.progress.callback is not None else None
+        x, f = minimize_stage(obj, self.options, tick)
+        seconds = time.perf_counter() - t
+        return obj.params.spotlights(x), f, self.backend.evaluations - e0, seconds
+
+
 def enabled_kinds(user_dofs, stage_kinds):
     """DOF kinds a light optimises in a stage: the stage's, less those the user disabled."""
     return {k for k in stage_kinds if user_dofs.get(k, True)}
 
 
-ALL = set(DOF_KINDS)
-INTENSITY = {"intensity"}
+def _all_dofs() -> dict:
+    return {k: True for k in DOF_KINDS}
+
+
+def move_existing(run: _Solve, start: Candidate) -> tuple[Candidate, Candidate | None]:
+    """Stage 1: optimise the existing lights.
+
+    Moving the existing lights relights everything: the moved rig is kept outright only when
+    the rest changes by at most half the retain tolerance; otherwise it is returned as a
+    second candidate that competes with new lights.
+
+    Returns
+    -------
+    (start or the moved rig, the set-aside moved rig or None)
+    """
+    opts = run.options
+    kinds = [enabled_kinds(d, set(opts.stage1_dofs)) for d in start.dofs]
+    rig, f, evals, seconds = run.minimize(start.lights, kinds)
+    name = "move existing lights"
+    if not f < start.f:
+        run.stages.append(StageReport(name, start.f, f, evals, seconds, False))
+        return start, None
+    err = run.retain_error(rig)
+    dofs = [dict(d) for d in start.dofs]
+    if err <= opts.retain_tolerance / 2:  # success is judged by the caller
+        run.stages.append(StageReport(name, start.f, f, evals, seconds, True))
+        return Candidate(rig, dofs, f, 0, False, (f,)), None
+    moved = Candidate(rig, dofs, f, 0, run.judge(rig, f)[1], (f,))
+    note = f"set aside: changes the rest of the model (retain error {err:.3f})"
+    run.stages.append(StageReport(name, start.f, f, evals, seconds, False, note))
+    return start, moved
+
+
+def add_lights(run: _Solve, start: Candidate, label: str) -> Candidate:
+    """The greedy stage (paper 4.4): add the hot-spot light of the sphere of lights with all
+    its DOFs (earlier lights: intensity only); delete it if f does not fall by ``min_gain``,
+    else freeze it to intensity; until success, ``max_new_lights``, no clear hot spot, or
+    ``max_deletions_in_a_row`` deletions (the paper's thrashing)."""
+    opts = run.options
+    run.progress(f"scoring the sphere of lights ({label})", 0.2)
+    sphere = run.problem.score_sphere(run.backend, start.lights)
+    rig, dofs, f = list(start.lights), list(start.dofs), start.f
+    added = attempts = deleted_in_a_row = 0
+    success, path = False, list(start.path)
+    while added < opts.max_new_lights and attempts < opts.max_new_lights + 2:
+        ratio = sphere.hot_spot_ratio()
+        if ratio > opts.hot_spot_k:
+            note = f"no clear hot spot (std/max = {ratio:.2f} > K)"
+            run.stages.append(StageReport(f"{label}: hot-spot test", f, f, 0, 0.0, False, note))
+            break
+        b = sphere.best()
+        new = sphere.initial_light(b, aim=opts.aim)
+        sphere.attenuate(b)
+        attempts += 1
+        run.progress(f"adding light {added + 1}", 0.2 + 0.7 * attempts / (opts.max_new_lights + 2))
+        kinds = [enabled_kinds(d, {"intensity"}) for d in dofs] + [set(DOF_KINDS)]
+        trial, f_new, evals, seconds = run.minimize(rig + [new], kinds)
+        name = f"{label}: add light at bin {b}"
+        if not f_new < f - opts.min_gain:
+            deleted_in_a_row += 1
+            note = f"deleted: f did not decrease by min_gain ({opts.min_gain})"
+            thrashing = deleted_in_a_row >= opts.max_deletions_in_a_row
+            if thrashing:
+                note += f"; stopped after {deleted_in_a_row} deletions in a row"
+            run.stages.append(StageReport(name, f, f_new, evals, seconds, False, note))
+            if thrashing:
+                break
+            continue
+        deleted_in_a_row = 0
+        f_before, rig, f, dofs = f, trial, f_new, dofs + [_all_dofs()]
+        path.append(f)
+        added += 1
+        success = run.judge(rig, f)[1]
+        note = "" if success else "kept; frozen to intensity for the next stage"
+        run.stages.append(StageReport(name, f_before, f, evals, seconds, True, note))
+        if success:
+            break
+    return Candidate(rig, dofs, f, added, success, tuple(path))
+
+
+def _preference(run: _Solve, candidate: Candidate):
+    """Order candidate rigs: success first; then the rest of the model kept; then f."""
+    kept = run.retain_error(candidate.lights) if candidate.success else 0.0
+    return (not candidate.success, kept, candidate.f)
+
+
+def prune(run: _Solve, chosen: Candidate) -> tuple[Candidate, int]:
+    """Remove lights the solve switched off when that does not raise f (by 1e-6)."""
+    keep = [i for i, s in enumerate(chosen.lights) if s.intensity >= run.options.prune_intensity]
+    if not keep or len(keep) == len(chosen.lights):
+        return chosen, 0
+    rig = [chosen.lights[i] for i in keep]
+    f = run.f(rig)
+    if not f <= chosen.f + PRUNE_TOLERANCE:
+        return chosen, 0
+    dofs = [chosen.dofs[i] for i in keep]
+    pruned = Candidate(rig, dofs, f, chosen.added, chosen.success, chosen.path + (f,))
+    return pruned, len(chosen.lights) - len(keep)
+
+
+#: Rise of f that pruning a switched-off light may cause (float noise of the removed term).
+PRUNE_TOLERANCE = 1e-6
 
 
 def staged_solve(
-    lights, user_dofs, frame, backend, make_sphere, options: SolveOptions, compliance, progress=None
-):
-    """Run the paper's stages from ``lights``.
+    lights,
+    user_dofs,
+    *,
+    frame,
+    backend,
+    problem,
+    options: SolveOptions,
+    progress=None,
+) -> StagedResult:
+    """Run the paper's stages (4.4) from ``lights``.
+
+    Stage 1 moves the existing lights; unless that succeeds, the greedy stage adds lights
+    from the sphere of lights; when moving relit the whole model and neither works alone,
+    fill lights are added to the moved rig; the best candidate wins (success, then the rest
+    of the model kept, then f); switched-off lights are pruned; with ``max_lights`` the rig
+    is merged down (paper 5.3).
 
     Parameters
     ----------
     lights : list of Spotlight
     user_dofs : list of dict, per light ``{kind: bool}``; disabled kinds never move
     frame : Frame of the problem
-    backend : ObjectiveBackend with the problem set
-    make_sphere : callable (rig) -> LightSphere, scored lazily for the rig new lights join
-        (stage 1 may already succeed)
-    compliance : callable (lights) -> (dict, bool), the stopping test's view of the strokes
-    progress : callable (stage: str, fraction: float), optional
+    backend : ObjectiveBackend holding ``problem.backend_problem``
+    problem : SolveProblem (:func:`crayon_vtk.problem.build_problem`): sphere scoring and
+        the compliance check
+    options : SolveOptions
+    progress : callable (stage: str, fraction: float), optional; also called after every
+        optimiser iteration; an exception it raises aborts the solve
 
     Returns
     -------
-    dict with lights, dofs, f, history, stages, added, removed, success, compliance, warnings
+    StagedResult
     """
-    report = progress or (lambda stage, fraction: None)
-    stages, warnings = [], []
-    rig, dofs = list(lights), [dict(d) for d in user_dofs]
-
-    def objective_for(rig_, kinds):
-        return Objective(backend, RigParameters(rig_, frame, kinds))
-
-    current = {"stage": "start", "fraction": 0.0}
-
-    def report_stage(stage, fraction):
-        current.update(stage=stage, fraction=fraction)
-        report(stage, fraction)
-
-    def tick():  # per optimiser iteration: the same stage and fraction, so a GUI stays live
-        report(current["stage"], current["fraction"])
-
-    def run_stage(name, rig_, kinds, f_before):
-        t = time.perf_counter()
-        e0 = backend.evaluations
-        obj = objective_for(rig_, kinds)
-        x, f = minimize_stage(obj, options, tick if progress else None)
-        new_rig = obj.params.spotlights(x)
-        stages.append(
-            StageReport(name, f_before, f, backend.evaluations - e0, time.perf_counter() - t, False)
-        )
-        return new_rig, f
-
-    retain_weight = 0.1  # w2: the backend's group-1 sum is w2 * mean |c - t| over V_other
-
-    def retain_error(rig_):
-        return float(objective_for(rig_, [set()] * len(rig_)).terms(np.zeros(0))[1] / retain_weight)
-
-    def judge(rig_, f_):
-        """The stopping test: f below T_f, every pen's strokes met, the rest kept."""
-        comp_, ok_ = compliance(rig_)
-        return comp_, f_ < options.threshold and ok_ and retain_error(
-            rig_
-        ) <= options.retain_tolerance
-
-    def preference(candidate):
-        """Order candidate rigs: success first; then the rest of the model kept; then f."""
-        rig_, f_, success_ = candidate[0], candidate[2], candidate[4]
-        return (not success_, retain_error(rig_) if success_ else 0.0, f_)
-
-    def greedy(rig_, dofs_, f_, label):
-        """Add hot-spot lights to ``rig_`` (paper 4.4).
-
-        Returns (rig, dofs, f, added, success, path) with ``path`` the f after each kept light.
-        """
-        report_stage(f"scoring the sphere of lights ({label})", 0.2)
-        sphere = make_sphere(rig_)
-        added = attempts = deleted_in_a_row = 0
-        success, path = False, []
-        while added < options.max_new_lights and attempts < options.max_new_lights + 2:
-            ratio = sphere.hot_spot_ratio()
-            if ratio > options.hot_spot_k:
-                stages.append(
-                    StageReport(
-                        f"{label}: hot-spot test",
-                        f_,
-                        f_,
-                        0,
-                        0.0,
-                        False,
-                        f"no clear hot spot (std/max = {ratio:.2f} > K)",
-                    )
-                )
-                break
-            b = sphere.best()
-            new = sphere.initial_light(b, aim=options.aim)
-            sphere.attenuate(b)
-            trial_rig = rig_ + [new]
-            attempts += 1
-            report_stage(
-                f"adding light {added + 1}", 0.2 + 0.7 * attempts / (options.max_new_lights + 2)
-            )
-            kinds = [enabled_kinds(d, INTENSITY) for d in dofs_] + [set(ALL)]
-            trial, f_new = run_stage(f"{label}: add light at bin {b}", trial_rig, kinds, f_)
-            if not f_new < f_ - options.min_gain:
-                stages[-1].note = f"deleted: f did not decrease by min_gain ({options.min_gain})"
-                deleted_in_a_row += 1
-                if deleted_in_a_row >= options.max_deletions_in_a_row:
-                    # the paper's "thrashing" (section 7): add, find f worse, delete, again
-                    stages[-1].note += f"; stopped after {deleted_in_a_row} deletions in a row"
-                    break
-                continue
-            deleted_in_a_row = 0
-            rig_, f_ = trial, f_new
-            dofs_ = dofs_ + [{k: True for k in DOF_KINDS}]
-            stages[-1].accepted = True
-            path.append(f_)
-            added += 1
-            _, success = judge(rig_, f_)
-            if success:
-                break
-            stages[-1].note = "kept; frozen to intensity for the next stage"
-        return rig_, dofs_, f_, added, success, path
-
-    f = objective_for(rig, [set()] * len(rig))(np.zeros(0))
-    history = [f]
-    moved = None  # stage 1's rig when it relights the rest of the model
-    report_stage("start", 0.0)
-    if rig:
-        report_stage("move existing lights", 0.05)
-        kinds = [enabled_kinds(d, set(options.stage1_dofs)) for d in dofs]
-        trial, f_new = run_stage("move existing lights", rig, kinds, f)
-        if f_new < f:
-            # Moving the existing lights relights everything: keep it outright only when the
-            # rest changes by at most half the tolerance; otherwise new lights are tried
-            # first and the moved rig competes with them as a candidate.
-            if retain_error(trial) <= options.retain_tolerance / 2:
-                rig, f = trial, f_new
-                stages[-1].accepted = True
-                history.append(f)
-            else:  # it relights the whole model: see first whether new lights do better
-                moved = (trial, [dict(d) for d in dofs], f_new, 0, judge(trial, f_new)[1], [f_new])
-                err = retain_error(trial)
-                stages[
-                    -1
-                ].note = f"set aside: changes the rest of the model (retain error {err:.3f})"
-    _, success = judge(rig, f)
-    candidates = [(rig, dofs, f, 0, success, [])]
-    if not success and options.max_new_lights > 0:
-        candidates[0] = greedy(rig, dofs, f, "new lights")
+    run = _Solve(backend, frame, problem, options, _Progress(progress))
+    start = Candidate(list(lights), [dict(d) for d in user_dofs], run.f(list(lights)))
+    run.progress("start", 0.0)
+    moved = None
+    current = start
+    if start.lights:
+        run.progress("move existing lights", 0.05)
+        current, moved = move_existing(run, start)
+    current = Candidate(
+        current.lights,
+        current.dofs,
+        current.f,
+        0,
+        run.judge(current.lights, current.f)[1],
+        current.path,
+    )
+    candidates = [current]
+    if not current.success and options.max_new_lights > 0:
+        candidates[0] = add_lights(run, current, "new lights")
     if moved is not None:
         candidates.append(moved)
-        if not candidates[0][4] and not moved[4] and options.max_new_lights > 0:
+        if not candidates[0].success and not moved.success and options.max_new_lights > 0:
             # Neither works alone: keep the moved lights and add fill lights to them (the
             # sphere then also scores where the rest of the model fell below its target).
-            fill = greedy(moved[0], moved[1], moved[2], "fill lights")
-            candidates.append(fill[:5] + ([moved[2]] + fill[5],))
-    best = min(candidates, key=preference)
-    rig, dofs, f, added, success, path = best
-    history += path
+            candidates.append(add_lights(run, moved, "fill lights"))
+    best = min(candidates, key=lambda c: _preference(run, c))
     if best is not candidates[0]:
-        stages.append(StageReport("choice", history[0], f, 0, 0.0, True, "kept the moved lights"))
-    removed = 0
-    # Prune lights the solve switched off (keeps the rig small and exportable).
-    keep = [i for i, s in enumerate(rig) if s.intensity >= options.prune_intensity]
-    if len(keep) < len(rig) and keep:
-        f_pruned = objective_for([rig[i] for i in keep], [set()] * len(keep))(np.zeros(0))
-        if f_pruned <= f + 1e-6:
-            removed += len(rig) - len(keep)
-            rig, dofs, f = [rig[i] for i in keep], [dofs[i] for i in keep], f_pruned
-            history.append(f)
-    comp, success = judge(rig, f)
-    if f < options.threshold and not success:
+        run.stages.append(
+            StageReport("choice", start.f, best.f, 0, 0.0, True, "kept the moved lights")
+        )
+    best, removed = prune(run, best)
+    warnings = []
+    if options.max_lights is not None and len(best.lights) > options.max_lights:
+        n_before = len(best.lights)
+        merged = merge_lights(
+            best.lights, options.max_lights, radius=problem.prepared.sphere_radius
+        )
+        f_merged = run.f(merged)
+        dofs = [_all_dofs() for _ in merged]
+        best = Candidate(merged, dofs, f_merged, best.added, best.success, best.path + (f_merged,))
+        removed += n_before - len(merged)
+        warnings.append(f"merged {n_before} lights into {len(merged)} (max_lights)")
+    comp, success = run.judge(best.lights, best.f)
+    if best.f < options.threshold and not success:
         warnings.append(
-            f"f fell below the threshold but some strokes are not met (see compliance) or the rest "
-            f"of the model changed (retain error {retain_error(rig):.3f} > "
+            "f fell below the threshold but some strokes are not met (see compliance) or the "
+            f"rest of the model changed (retain error {run.retain_error(best.lights):.3f} > "
             f"{options.retain_tolerance})"
         )
     elif not success:
-        warnings.append(f"threshold not reached: f = {f:.4f} (T_f = {options.threshold})")
-    report_stage("done", 1.0)
-    return dict(
-        lights=rig,
-        dofs=dofs,
-        f=f,
-        history=history,
-        stages=stages,
-        added=added,
+        warnings.append(f"threshold not reached: f = {best.f:.4f} (T_f = {options.threshold})")
+    run.progress("done", 1.0)
+    return StagedResult(
+        lights=best.lights,
+        dofs=best.dofs,
+        f=best.f,
+        history=[start.f, *best.path],
+        stages=run.stages,
+        added=best.added,
         removed=removed,
         success=success,
         compliance=comp,
@@ -462,10 +620,35 @@ def staged_solve(
     )
 
 
-def merge_lights(lights, max_lights: int):
-    """Cluster lights down to ``max_lights`` (paper 5.3): repeatedly merge the two whose
-    positions are closest in angle about their common focal region; the merged light sits
-    between them, aims between them, sums their intensities and covers both cones."""
+def merge_lights(lights, max_lights: int, *, radius: float):
+    """Cluster lights down to ``max_lights`` (paper 5.3).
+
+    Repeatedly merges the two lights closest in ``|p_i - p_j| / radius + (1 - a_i . a_j)``
+    (position distance relative to the sphere of lights' radius plus the angle between their
+    directions: both dimensionless, so the same lights merge at any scale or offset). The
+    merged light sits between them (intensity-weighted), aims between them, sums their
+    intensities and covers both cones.
+
+    Parameters
+    ----------
+    lights : list of Spotlight
+    max_lights : int, >= 1
+    radius : float, radius of the sphere of lights (the bounding-box diagonal)
+
+    Returns
+    -------
+    list of Spotlight
+
+    Examples
+    --------
+    >>> from crayon_vtk import Spotlight
+    >>> from crayon_vtk.solver import merge_lights
+    >>> rig = [Spotlight(position=(0, 0, 5), intensity=0.3),
+    ...        Spotlight(position=(0, 0.1, 5), intensity=0.2),
+    ...        Spotlight(position=(5, 0, 0), intensity=0.4)]
+    >>> [round(s.intensity, 2) for s in merge_lights(rig, 2, radius=5.0)]
+    [0.4, 0.5]
+    """
     from .spotlight import MAX_INTENSITY
 
     lights = list(lights)
@@ -474,9 +657,8 @@ def merge_lights(lights, max_lights: int):
         for i in range(len(lights)):
             for j in range(i + 1, len(lights)):
                 a, b = lights[i].direction, lights[j].direction
-                d = np.linalg.norm(np.subtract(lights[i].position, lights[j].position)) + (
-                    1 - a @ b
-                )
+                gap = np.linalg.norm(np.subtract(lights[i].position, lights[j].position))
+                d = gap / radius + (1 - a @ b)
                 if d < best:
                     best, pair = d, (i, j)
         i, j = pair

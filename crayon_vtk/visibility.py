@@ -1,7 +1,7 @@
 """The paper's visibility term w (4.3): is a bin of the sphere of lights visible from a vertex?
 
 Casting one ray per (vertex, bin) pair from Python runs at about 150k rays/s through a
-``vtkCellLocator`` (DESIGN.md section 4), so callers pass a few representative vertices.
+``vtkCellLocator`` (measured on 2 cores), so callers pass a few representative vertices.
 VTK's default rendering casts no shadows, so the solver only asks for this when shadows
 are simulated or ``visibility="rays"`` is chosen explicitly.
 """
