@@ -28,8 +28,9 @@ def _view(designer, window_size, lights=None):
 
 
 def scripted_strokes(designer, plotter, window_size):
-    """A bright stroke over the dimmest visible region and a dark one over the brightest,
-    as screen polylines through the same code path as mouse drags."""
+    """A bright stroke over a dim visible region and a dark one over a lit region far from
+    it (the two pens do not touch), as screen polylines through the same code path as mouse
+    drags."""
     from .camera import world_to_display
     from .pixel_probe import read_vertex_pixels
 
@@ -37,10 +38,11 @@ def scripted_strokes(designer, plotter, window_size):
     vp = read_vertex_pixels(plotter, pm.points, pm.normals, plotter.camera.position, pm.faces)
     c = designer.intensities(camera=plotter.camera)
     seen = np.flatnonzero(vp.interior)
-    dim, lit = (
-        seen[np.argsort(c[seen])[len(seen) // 10]],
-        seen[np.argsort(c[seen])[-len(seen) // 10]],
-    )
+    order = seen[np.argsort(c[seen])]
+    dim = order[len(order) // 10]
+    bright_enough = order[-len(order) // 5 :]
+    far = np.linalg.norm(pm.points[bright_enough] - pm.points[dim], axis=1)
+    lit = bright_enough[int(np.argmax(far))]
     out = []
     for vertex, pen in ((dim, "bright"), (lit, "dark")):
         x, y = world_to_display(pm.points[[vertex]], plotter.renderer, window_size)[0, :2]

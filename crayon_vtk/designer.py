@@ -18,7 +18,7 @@ from .problem import build_problem
 from .render import mesh_actor, set_scene_lights
 from .shading import Effects, Frame, LightArrays, shade
 from .solver import SolveOptions, SolveResult, staged_solve
-from .spotlight import Spotlight, default_spotlight
+from .spotlight import SPOT_STYLES, Spotlight, default_spotlight
 from .strokes import stroke_from_ids, stroke_from_screen
 
 BACKENDS = ("auto", "numpy", "gpu")
@@ -88,6 +88,10 @@ class LightDesigner:
         Seed of every random choice (sampling), so equal inputs give equal lights.
     backend : {"auto", "numpy", "gpu"}
         Objective evaluator used by :meth:`solve`.
+    spots : {"soft", "hard"}, default: "soft"
+        Style of the default light and of the lights solves add. Soft spots fade out before
+        their cone edge (exponent tied to the cone), so no hard disc edge shows on the
+        model; ``"hard"`` keeps the paper's exponent-1 spots and VTK's hard cut-off.
 
     Examples
     --------
@@ -101,9 +105,21 @@ class LightDesigner:
     True
     """
 
-    def __init__(self, mesh, lights=None, material=None, seed: int = 0, backend: str = "auto"):
+    def __init__(
+        self,
+        mesh,
+        *,
+        lights=None,
+        material=None,
+        seed: int = 0,
+        backend: str = "auto",
+        spots: str = "soft",
+    ):
         if backend not in BACKENDS:
             raise InvalidArgumentError(f"backend must be one of {BACKENDS}, got {backend!r}")
+        if spots not in SPOT_STYLES:
+            raise InvalidArgumentError(f"spots must be one of {SPOT_STYLES}, got {spots!r}")
+        self.spots = spots
         if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)):
             raise InvalidArgumentError(f"seed must be an integer, got {seed!r}")
         self.prepared = mesh if isinstance(mesh, PreparedMesh) else PreparedMesh(mesh)
@@ -184,12 +200,43 @@ class LightDesigner:
         return stroke.ids
 
     def stroke(
-        self, xy, camera, window_size, pen: str = "bright", radius_px: float = 10.0
+        self, xy, *, camera, window_size, pen: str = "bright", radius_px: float = 10.0
     ) -> np.ndarray:
         """Paint along a screen polyline (display pixels, VTK y-up) seen through ``camera``.
 
-        Returns the hit vertex ids. Raises :class:`InvalidStrokeError` when the stroke misses
-        the model entirely; partial misses are fine.
+        Parameters
+        ----------
+        xy : (k, 2) float
+            The polyline in display pixels, VTK's y-up convention (``y = h - 1 - y_qt``).
+        camera : pv.Camera | vtkCamera | pv.Plotter
+            The camera the stroke was drawn through (a plotter's active camera).
+        window_size : (int, int)
+            Width and height of the view in pixels.
+        pen : {"bright", "dark"}, default: "bright"
+        radius_px : float, default: 10.0
+            Brush radius in pixels; vertices within it get weight ``1 - (d/r)^2``.
+
+        Returns
+        -------
+        (h,) int
+            The hit vertex ids.
+
+        Raises
+        ------
+        InvalidStrokeError
+            When the stroke misses the model entirely (partial misses are fine), or for a
+            malformed polyline, window size or radius.
+
+        Examples
+        --------
+        >>> import pyvista as pv, crayon_vtk as cv
+        >>> d = cv.LightDesigner(pv.Sphere())
+        >>> p = pv.Plotter(off_screen=True, window_size=(200, 200))
+        >>> _ = d.add_to(p)
+        >>> ids = d.stroke([[90, 100], [110, 100]], camera=p.camera, window_size=(200, 200))
+        >>> len(ids) > 0
+        True
+        >>> p.close()
         """
         if hasattr(camera, "camera") and hasattr(camera.camera, "GetPosition"):
             camera = camera.camera
@@ -202,7 +249,9 @@ class LightDesigner:
         self.pending_strokes = []
 
     def default_light(self) -> Spotlight:
-        return default_spotlight(self.prepared.center, self.prepared.sphere_radius)
+        return default_spotlight(
+            self.prepared.center, self.prepared.sphere_radius, spots=self.spots
+        )
 
     def effects(self, lights=None) -> Effects:
         """The lighting terms the scene calls for (see :class:`Effects`)."""
@@ -282,7 +331,7 @@ class LightDesigner:
             raise InvalidArgumentError(
                 f"unknown solve option(s) {sorted(unknown)}; see SolveOptions"
             )
-        opts = SolveOptions(**options)
+        opts = SolveOptions(**{"spots": self.spots, **options})
         if not self.pending_strokes:
             raise SolveError("nothing to solve: paint or stroke first")
         strokes = list(self.pending_strokes)

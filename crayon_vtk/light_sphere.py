@@ -6,7 +6,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .spotlight import Spotlight
+from .spotlight import MIN_SOFT_CONE_DEG, Spotlight, soft_cone
 
 
 def equal_area_bins(n_bins: int = 400) -> np.ndarray:
@@ -42,6 +42,8 @@ class LightSphere:
     scores: np.ndarray
     points: np.ndarray | None = None  # (h, 3) the scored vertices
     contributions: np.ndarray | None = None  # (h, b) what each vertex added to each bin
+    signs: np.ndarray | None = None  # (h,) +1 bright, -1 dark vertex
+    subtractive: bool = False  # dark vertices scored for subtractive lights
 
     @classmethod
     def score(
@@ -54,6 +56,7 @@ class LightSphere:
         n_bins=400,
         visibility=None,
         weights=None,
+        subtractive=False,
     ):
         """Score bins from the hit vertices (paper 4.3).
 
@@ -64,7 +67,8 @@ class LightSphere:
         ``w = 1`` everywhere, which is what VTK's shadowless rendering does: every bin lights
         the vertex, so a dark vertex then adds nothing (no new light can darken it; the
         solver darkens by moving and dimming lights). ``weights`` (h,) scale each vertex's
-        contribution (default 1).
+        contribution (default 1). ``subtractive=True`` also lets a dark vertex add
+        ``w * max(0, n.q)``: a subtractive (negative-intensity) light at that bin darkens it.
         """
         directions = equal_area_bins(n_bins)
         positions = center + radius * directions
@@ -73,7 +77,9 @@ class LightSphere:
         nq = np.einsum("hk,hbk->hb", hit_normals, q)
         bright = hit_sign > 0
         w = 1.0 if visibility is None else visibility
-        contrib = np.where(bright[:, None], w * np.maximum(nq, 0.0), (1.0 - w) * (1.0 - nq))
+        reach = w * np.maximum(nq, 0.0)
+        dark = (1.0 - w) * (1.0 - nq) + (reach if subtractive else 0.0)
+        contrib = np.where(bright[:, None], reach, dark)
         if weights is not None:
             contrib = contrib * np.asarray(weights, float)[:, None]
         return cls(
@@ -83,6 +89,8 @@ class LightSphere:
             contrib.sum(axis=0),
             np.asarray(hit_points, float),
             contrib,
+            np.where(bright, 1.0, -1.0),
+            bool(subtractive),
         )
 
     def hot_spot_ratio(self) -> float:
@@ -105,21 +113,40 @@ class LightSphere:
         ang = np.degrees(np.arccos(cosang))
         self.scores = self.scores * (1.0 - np.exp(-((ang / width_deg) ** 2)))
 
-    def initial_light(self, index: int, aim: str = "hits", intensity: float = 0.5) -> Spotlight:
+    def initial_light(
+        self, index: int, aim: str = "hits", intensity: float = 0.5, spots: str = "soft"
+    ) -> Spotlight:
         """The light a bin holds.
 
         ``aim="center"`` is the paper's: aimed at the sphere's centre with a 10 degree cone.
         ``aim="hits"`` (default) aims at the centroid of the vertices that scored this bin
         highest, with a cone just covering them: a narrow cone aimed at the centre can miss
         an off-centre stroke entirely, and a light that touches no hit vertex has zero
-        derivatives and gets deleted as useless.
+        derivatives and gets deleted as useless. On a sphere scored with
+        ``subtractive=True``, a bin scored mostly by dark vertices holds a subtractive light
+        (intensity ``-intensity``) aimed at them. ``spots="soft"`` gives a soft spot
+        (:meth:`Spotlight.soft`) that keeps half its axis intensity at the edge of those
+        vertices; ``"hard"`` the paper's exponent-1 spot with VTK's hard cut-off.
         """
         position = self.center + self.radius * self.directions[index]
         if aim == "center" or self.points is None:
+            if spots == "soft":
+                return Spotlight.soft(
+                    position=position,
+                    focal_point=self.center,
+                    intensity=intensity,
+                    cone_angle=MIN_SOFT_CONE_DEG,
+                )
             return Spotlight(
                 position=position, focal_point=self.center, intensity=intensity, cone_angle=10.0
             )
         share = self.contributions[:, index]
+        if self.subtractive and self.signs is not None:
+            # the pen that scored this bin most decides: dark -> a subtractive light
+            dark = self.signs < 0
+            if share[dark].sum() > share[~dark].sum():
+                intensity = -abs(intensity)
+            share = np.where(dark == (intensity < 0), share, 0.0)
         hit_points = self.points[share >= 0.5 * share.max()] if share.max() > 0 else self.points
         focal = hit_points.mean(axis=0)
         axis = focal - position
@@ -127,5 +154,7 @@ class LightSphere:
         to_hits = hit_points - position
         to_hits /= np.linalg.norm(to_hits, axis=1, keepdims=True)
         spread = np.degrees(np.arccos(np.clip(to_hits @ axis, -1.0, 1.0))).max()
-        cone = float(np.clip(1.3 * spread + 2.0, 5.0, 60.0))
-        return Spotlight(position=position, focal_point=focal, intensity=intensity, cone_angle=cone)
+        fields = dict(position=position, focal_point=focal, intensity=intensity)
+        if spots == "soft":
+            return Spotlight.soft(**fields, cone_angle=soft_cone(1.15 * spread + 1.0, keep=0.5))
+        return Spotlight(**fields, cone_angle=float(np.clip(1.3 * spread + 2.0, 5.0, 60.0)))

@@ -9,7 +9,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .shading import Frame, LightArrays
-from .spotlight import Spotlight
+from .spotlight import MIN_SOFT_CONE_DEG, Spotlight, soft_exponent, soft_exponent_slope
 
 
 @dataclass(frozen=True)
@@ -27,6 +27,8 @@ PAPER_WEIGHTS = PaperWeights()
 DOF_KINDS = ("position", "direction", "intensity", "cone")
 #: Designed cone half-angles stay inside VTK's spot range.
 CONE_BOUNDS_DEG = (1.0, 89.0)
+#: A soft spot's cone stays where its exponent can fade it out (see ``soft_exponent``).
+SOFT_CONE_BOUNDS_DEG = (MIN_SOFT_CONE_DEG, 89.0)
 _POLE_MARGIN = 0.05  # radians kept from a chart's poles
 
 
@@ -74,10 +76,18 @@ class RigParameters:
     frame : Frame
     enabled : list of set of str
         Per light, the enabled kinds among ``DOF_KINDS``.
+    max_intensity : (m,) float, optional
+        Per light, the largest intensity magnitude (default 1, the paper's barrier). The
+        greedy stage caps earlier lights at their current value: they may dim, while new
+        lights do the brightening, so a stroke does not relight the whole model.
     """
 
-    def __init__(self, lights, frame: Frame, enabled):
+    def __init__(self, lights, frame: Frame, enabled, max_intensity=None):
         self.frame = frame
+        #: (m,) largest intensity magnitude per light (the barrier's and the bounds' top)
+        self.max_intensity = (
+            np.ones(len(lights)) if max_intensity is None else np.asarray(max_intensity, float)
+        )
         self.lights = []
         self.slots = []  # (light index, kind, component)
         for j, (s, kinds) in enumerate(zip(lights, enabled)):
@@ -124,16 +134,27 @@ class RigParameters:
             }[kind]
         return x
 
-    def bounds(self, intensity=(0.0, 1.0)) -> list[tuple[float, float]]:
+    def signs(self) -> np.ndarray:
+        """(m,) +1 for additive lights, -1 for subtractive ones (a light keeps its sign)."""
+        return np.array([-1.0 if L.source.is_subtractive else 1.0 for L in self.lights])
+
+    def bounds(self) -> list[tuple[float, float]]:
+        """Box bounds per slot: intensity in [0, max_intensity] (mirrored for subtractive
+        lights), cone in VTK's (or the soft) range, polar angles off the chart's poles."""
         out = []
-        for _, kind, comp in self.slots:
+        for j, kind, comp in self.slots:
             if kind in ("position", "direction"):
                 out.append((_POLE_MARGIN, np.pi - _POLE_MARGIN) if comp == 0 else (-np.pi, np.pi))
             elif kind == "intensity":
-                out.append(intensity)
+                top = float(self.max_intensity[j])
+                out.append((-top, 0.0) if self.lights[j].source.is_subtractive else (0.0, top))
             else:
-                out.append(tuple(np.radians(CONE_BOUNDS_DEG)))
+                out.append(tuple(np.radians(self._cone_bounds(self.lights[j].source))))
         return out
+
+    @staticmethod
+    def _cone_bounds(source: Spotlight) -> tuple[float, float]:
+        return SOFT_CONE_BOUNDS_DEG if source.is_soft else CONE_BOUNDS_DEG
 
     def _state(self, x):
         """Per-light (angles, intensity, cone) with x's values filled in."""
@@ -172,17 +193,30 @@ class RigParameters:
         att[:, 2] *= self.frame.scale**2
         color = np.array([np.mean(s.color) for s in src])
         is_spot = np.array([s.is_spot for s in src])
-        cone_used = np.where(is_spot, np.clip(cone, *np.radians(CONE_BOUNDS_DEG)), cone)
+        low, high = np.radians([self._cone_bounds(s) for s in src]).T
+        cone_used = np.where(is_spot, np.clip(cone, low, high), cone)
+        exponent = np.array([s.exponent for s in src])
+        slope = np.zeros(len(src))
+        for j, s in enumerate(src):
+            if s.is_soft:  # the exponent follows the cone (no visible edge)
+                cone_deg = float(np.degrees(cone_used[j]))
+                exponent[j] = soft_exponent(cone_deg)
+                slope[j] = soft_exponent_slope(cone_deg)
         arrays = LightArrays(
             position=np.array(pos),
             direction=np.array(dirs),
-            intensity=np.maximum(inten, 0.0) * color,
+            intensity=self._clip_sign(inten) * color,
             cone=cone_used,
-            exponent=np.array([s.exponent for s in src]),
+            exponent=exponent,
             attenuation=att,
             is_spot=is_spot,
+            exponent_slope=slope,
         )
         return arrays, (pieces, color, inten)
+
+    def _clip_sign(self, inten) -> np.ndarray:
+        """Intensities clipped to each light's sign (>= 0 additive, <= 0 subtractive)."""
+        return np.where(self.signs() < 0, np.minimum(inten, 0.0), np.maximum(inten, 0.0))
 
     def chain(self, grad, extra) -> np.ndarray:
         """Gradient with respect to ``x`` from a :class:`LightGradient` of the same rig."""
@@ -195,7 +229,7 @@ class RigParameters:
             elif kind == "direction":
                 g[i] = grad.direction[j] @ (da_t if comp == 0 else da_p)
             elif kind == "intensity":
-                g[i] = grad.intensity[j] * color[j] * (inten[j] >= 0)
+                g[i] = grad.intensity[j] * color[j] * (inten[j] * self.signs()[j] >= 0)
             else:
                 g[i] = grad.cone[j]
         return g
@@ -213,12 +247,14 @@ class RigParameters:
             )
             focal = pos + arrays.direction[j] * L.focal_distance
             cone = float(np.degrees(arrays.cone[j])) if L.source.is_spot else L.source.cone_angle
+            exponent = float(arrays.exponent[j])
             out.append(
                 L.source.replace(
                     position=pos,
                     focal_point=focal,
-                    intensity=float(np.clip(inten[j], 0.0, None)),
+                    intensity=float(self._clip_sign(inten)[j]),
                     cone_angle=cone,
+                    exponent=exponent,
                 )
             )
         return out
@@ -239,8 +275,11 @@ class Objective:
         self.barrier_weight = barrier_weight
 
     def barrier(self, x) -> float:
-        inten = self.params.raw_intensities(x)
-        return float(np.sum(np.maximum(0.0, -inten) + np.maximum(0.0, inten - 1.0)))
+        """The paper's f_barrier: intensities outside [0, max_intensity] (1 by default;
+        mirrored for subtractive lights)."""
+        mag = self.params.raw_intensities(x) * self.params.signs()
+        top = self.params.max_intensity
+        return float(np.sum(np.maximum(0.0, -mag) + np.maximum(0.0, mag - top)))
 
     def terms(self, x, softness: float = 0.0) -> np.ndarray:
         """(3,) f_change, f_retain (both weighted) and the weighted barrier."""
@@ -256,9 +295,11 @@ class Objective:
         arrays, extra = self.params.arrays(x)
         data, grad = self.backend.data_terms_and_grad(arrays, softness, abs_eps)
         g = self.params.chain(grad, extra)
-        inten = self.params.raw_intensities(x)
+        signs = self.params.signs()
+        mag = self.params.raw_intensities(x) * signs
         f = float(data.sum()) + self.barrier_weight * self.barrier(x)
-        gb = self.barrier_weight * (-(inten < 0).astype(float) + (inten > 1).astype(float))
+        top = self.params.max_intensity
+        gb = self.barrier_weight * signs * (-(mag < 0).astype(float) + (mag > top).astype(float))
         for i, (j, kind, _) in enumerate(self.params.slots):
             if kind == "intensity":
                 g[i] += gb[j]

@@ -113,6 +113,7 @@ class SolveProblem:
             n_bins=opts.n_bins,
             visibility=vis,
             weights=weights,
+            subtractive=opts.subtractive,
         )
 
     def compliance(self, backend, rig) -> tuple[dict, bool]:
@@ -237,6 +238,10 @@ def build_problem(
         ]
     )
     groups = np.concatenate([np.zeros(len(hit_ids), int), np.ones(len(other), int)])
+    # Over-exposure outside the strokes: VTK clamps at 1, so pushing a vertex of V_other past
+    # max(1, its current intensity) loses its shading; it costs exposure_gain times more.
+    gain = np.concatenate([np.zeros(len(hit_ids)), np.full(len(other), options.exposure_gain)])
+    cap = np.maximum(1.0, np.asarray(current, float)[ids])
     backend_problem = Problem(
         frame.to_local(pm.points[ids]),
         pm.normals[ids],
@@ -246,6 +251,8 @@ def build_problem(
         material,
         frame.to_local(eye),
         effects,
+        exposure_gain=gain if options.exposure_gain > 0 else None,
+        exposure_cap=cap,
     )
     return SolveProblem(
         prepared=pm,

@@ -97,6 +97,9 @@ class LightArrays:
     exponent : (m,) float
     attenuation : (m, 3) float, in frame units
     is_spot : (m,) bool, whether the cone test applies (cone <= 90 degrees)
+    exponent_slope : (m,) float, optional
+        d(exponent)/d(cone) for soft spots, whose exponent follows the cone
+        (:func:`crayon_vtk.spotlight.soft_exponent`); 0 (the default) for a fixed exponent.
     """
 
     position: np.ndarray
@@ -106,6 +109,11 @@ class LightArrays:
     exponent: np.ndarray
     attenuation: np.ndarray
     is_spot: np.ndarray
+    exponent_slope: np.ndarray | None = None
+
+    def __post_init__(self):
+        if self.exponent_slope is None:
+            self.exponent_slope = np.zeros(len(self.intensity))
 
     @property
     def m(self) -> int:
@@ -132,6 +140,7 @@ class LightArrays:
             exponent=np.array([s.exponent for s in lights]),
             attenuation=att,
             is_spot=cone_deg <= 90.0,
+            exponent_slope=np.array([s.exponent_slope for s in lights]),
         )
 
 
@@ -169,11 +178,14 @@ def _spot_factor(cd, lights: LightArrays, softness: float, want_grad: bool):
     with np.errstate(divide="ignore", invalid="ignore"):
         dpe = np.where((cdp > 0.0) & (e != 0.0), e * cdp ** (e - 1.0), 0.0)
     ds_dcd = gate * dpe
-    ds_dpsi = np.zeros_like(cd)
+    # A soft spot's exponent follows its cone: d(cd^e)/d(psi) = cd^e ln(cd) de/dpsi.
+    with np.errstate(divide="ignore", invalid="ignore"):
+        log_cd = np.where(cdp > 0.0, np.log(np.where(cdp > 0.0, cdp, 1.0)), 0.0)
+    ds_dpsi = gate * pe * log_cd * lights.exponent_slope
     if u is not None:
         dgate = 6.0 * u * (1.0 - u) / softness
         ds_dcd = ds_dcd + dgate * pe
-        ds_dpsi = dgate * np.sin(lights.cone) * pe
+        ds_dpsi = ds_dpsi + dgate * np.sin(lights.cone) * pe
     ds_dcd = np.where(lights.is_spot, ds_dcd, 0.0)
     ds_dpsi = np.where(lights.is_spot, ds_dpsi, 0.0)
     return s, ds_dcd, ds_dpsi

@@ -10,6 +10,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .objective import DOF_KINDS, PAPER_WEIGHTS, Objective, RigParameters
+from .spotlight import SPOT_STYLES
 
 METHODS = ("fast", "paper")
 
@@ -50,6 +51,15 @@ class SolveOptions:
     visibility : {"auto", "off", "rays"}, default: "auto"
         Bin visibility w of the sphere score: ``"rays"`` casts rays, ``"off"`` takes w = 1,
         ``"auto"`` casts rays only when shadows are simulated.
+    subtractive : bool, default: True
+        Dark strokes may get subtractive lights: negative-intensity spots that VTK renders as
+        a local darkening, so a dark stroke need not dim the light on the rest of the model.
+        False keeps the paper's additive lights only.
+    spots : {"soft", "hard"}, default: "soft"
+        Style of new lights: soft spots fade out before their cone edge (exponent tied to
+        the cone, :func:`crayon_vtk.spotlight.soft_exponent`), so no edge shows on the
+        model; ``"hard"`` is the paper's exponent-1 spot with VTK's hard cut-off. A light's
+        style is kept through the solve.
     aim : {"hits", "center"}, default: "hits"
         Where a new light points: the hit vertices that scored its bin (with a cone just
         covering them), or the paper's sphere centre with a 10 degree cone.
@@ -78,6 +88,10 @@ class SolveOptions:
         by default direction and cone move too, which darkens a stroke by re-aiming the key
         light with half the change elsewhere (measured on the pelvis: mean far-field change
         0.038 instead of 0.076). ``("position", "intensity")`` is the paper's stage 1.
+    exposure_gain : float, default: 10.0
+        Over-exposure penalty: a V_other vertex pushed above max(1, its current intensity)
+        adds ``exposure_gain * (c - cap)`` to its retain term (VTK clamps at 1, so the shading
+        there is lost). 0 is the paper's objective.
     min_gain : float, default: 5e-4
         A new light is kept only when it lowers f by at least this.
     max_deletions_in_a_row : int, default: 2
@@ -96,6 +110,8 @@ class SolveOptions:
     n_other: int = 2000
     max_hits: int = 2000
     visibility: str = "auto"
+    spots: str = "soft"
+    subtractive: bool = True
     aim: str = "hits"
     max_iter: int = 60
     tol: float = 3e-6
@@ -106,6 +122,7 @@ class SolveOptions:
     falloff: float = 0.05
     max_lights: int | None = None
     prune_intensity: float = 0.01
+    exposure_gain: float = 10.0
     stage1_dofs: tuple = DOF_KINDS
     min_gain: float = 5e-4
     max_deletions_in_a_row: int = 2
@@ -119,6 +136,8 @@ class SolveOptions:
             raise InvalidArgumentError(
                 f"visibility must be 'auto', 'off' or 'rays', got {self.visibility!r}"
             )
+        if self.spots not in SPOT_STYLES:
+            raise InvalidArgumentError(f"spots must be one of {SPOT_STYLES}, got {self.spots!r}")
         if self.aim not in ("hits", "center"):
             raise InvalidArgumentError(f"aim must be 'hits' or 'center', got {self.aim!r}")
         for name in (
@@ -158,6 +177,7 @@ class SolveOptions:
             "abs_eps",
             "fd_step",
             "falloff",
+            "exposure_gain",
         ):
             v = getattr(self, name)
             if not isinstance(v, (int, float)) or not np.isfinite(v) or v < 0:
@@ -383,8 +403,8 @@ class _Solve:
     progress: _Progress
     stages: list = field(default_factory=list)
 
-    def objective(self, rig, kinds) -> Objective:
-        return Objective(self.backend, RigParameters(rig, self.frame, kinds))
+    def objective(self, rig, kinds, max_intensity=None) -> Objective:
+        return Objective(self.backend, RigParameters(rig, self.frame, kinds, max_intensity))
 
     def f(self, rig) -> float:
         """Exact f of a fixed rig."""
@@ -401,10 +421,10 @@ class _Solve:
         opts = self.options
         return report, f < opts.threshold and ok and self.retain_error(rig) <= opts.retain_tolerance
 
-    def minimize(self, rig, kinds):
+    def minimize(self, rig, kinds, max_intensity=None):
         """Optimise ``kinds`` of ``rig``; returns (rig, f, evaluations, seconds)."""
         t, e0 = time.perf_counter(), self.backend.evaluations
-        obj = self.objective(rig, kinds)
+        obj = self.objective(rig, kinds, max_intensity)
         tick = self.progress.tick if self.progress.callback is not None else None
         x, f = minimize_stage(obj, self.options, tick)
         seconds = time.perf_counter() - t
@@ -451,7 +471,8 @@ def move_existing(run: _Solve, start: Candidate) -> tuple[Candidate, Candidate |
 
 def add_lights(run: _Solve, start: Candidate, label: str) -> Candidate:
     """The greedy stage (paper 4.4): add the hot-spot light of the sphere of lights with all
-    its DOFs (earlier lights: intensity only); delete it if f does not fall by ``min_gain``,
+    its DOFs (lights added before it: intensity only; the rig it started from: fixed, or
+    dimming only without subtractive lights); delete it if f does not fall by ``min_gain``,
     else freeze it to intensity; until success, ``max_new_lights``, no clear hot spot, or
     ``max_deletions_in_a_row`` deletions (the paper's thrashing)."""
     opts = run.options
@@ -467,12 +488,20 @@ def add_lights(run: _Solve, start: Candidate, label: str) -> Candidate:
             run.stages.append(StageReport(f"{label}: hot-spot test", f, f, 0, 0.0, False, note))
             break
         b = sphere.best()
-        new = sphere.initial_light(b, aim=opts.aim)
+        new = sphere.initial_light(b, aim=opts.aim, spots=opts.spots)
         sphere.attenuate(b)
         attempts += 1
         run.progress(f"adding light {added + 1}", 0.2 + 0.7 * attempts / (opts.max_new_lights + 2))
-        kinds = [enabled_kinds(d, {"intensity"}) for d in dofs] + [set(DOF_KINDS)]
-        trial, f_new, evals, seconds = run.minimize(rig + [new], kinds)
+        # The lights this stage started from relight the whole model: with subtractive
+        # lights at hand they stay as they are, else they may only dim; the lights it added
+        # keep their intensity free (paper 4.4) and do the local work.
+        n_start = len(start.lights)
+        kinds = [
+            enabled_kinds(d, set() if i < n_start and opts.subtractive else {"intensity"})
+            for i, d in enumerate(dofs)
+        ] + [set(DOF_KINDS)]
+        caps = [min(abs(s.intensity), 1.0) if i < n_start else 1.0 for i, s in enumerate(rig)]
+        trial, f_new, evals, seconds = run.minimize(rig + [new], kinds, caps + [1.0])
         name = f"{label}: add light at bin {b}"
         if not f_new < f - opts.min_gain:
             deleted_in_a_row += 1
@@ -497,14 +526,18 @@ def add_lights(run: _Solve, start: Candidate, label: str) -> Candidate:
 
 
 def _preference(run: _Solve, candidate: Candidate):
-    """Order candidate rigs: success first; then the rest of the model kept; then f."""
-    kept = run.retain_error(candidate.lights) if candidate.success else 0.0
-    return (not candidate.success, kept, candidate.f)
+    """Order candidate rigs: success first; then, among rigs that changed something, those
+    that keep the rest of the model (within the retain tolerance, then by its error); then f.
+    The unchanged start never wins by keeping the rest: it answers no stroke."""
+    err = run.retain_error(candidate.lights)
+    kept = bool(candidate.path) and err <= run.options.retain_tolerance
+    return (not candidate.success, not kept, err if candidate.success else 0.0, candidate.f)
 
 
 def prune(run: _Solve, chosen: Candidate) -> tuple[Candidate, int]:
     """Remove lights the solve switched off when that does not raise f (by 1e-6)."""
-    keep = [i for i, s in enumerate(chosen.lights) if s.intensity >= run.options.prune_intensity]
+    floor = run.options.prune_intensity
+    keep = [i for i, s in enumerate(chosen.lights) if abs(s.intensity) >= floor]
     if not keep or len(keep) == len(chosen.lights):
         return chosen, 0
     rig = [chosen.lights[i] for i in keep]

@@ -64,7 +64,7 @@ def test_directional_light_is_refused():
     [
         (dict(position=(0, 0, 0), focal_point=(0, 0, 0)), "coincide"),
         (dict(position=(np.nan, 0, 1)), "finite"),
-        (dict(intensity=-1), "intensity"),
+        (dict(intensity=-1e9), "intensity"),
         (dict(intensity=1e9), "intensity"),
         (dict(cone_angle=0), "cone_angle"),
         (dict(cone_angle=200), "cone_angle"),

@@ -3,9 +3,11 @@
 A backend holds one *problem* (sample vertices, targets, weights) and evaluates the data
 terms of the paper's objective (section 4.2) for many candidate rigs::
 
-    sums[g] = sum over sample vertices i in group g of  w_i * |seen(c_i, t_i) - t_i|
+    sums[g] = sum over sample vertices i in group g of
+              w_i * (|seen(c_i, t_i) - t_i| + gain_i * max(0, c_i - cap_i))
 
-where ``seen`` clamps c at 1 only against a saturated target (``numpy_backend.seen``),
+where ``seen`` clamps c at 1 only against a saturated target (``numpy_backend.seen``) and
+the second term is the optional over-exposure penalty (``Problem.exposure_gain``),
 
 with group 0 = hit vertices V_h (f_change) and group 1 = V_other (f_retain); the weights
 already hold 0.7 / |V_h| and 0.1 / |V_other|. ``c_i`` is the intensity of
@@ -36,6 +38,10 @@ class Problem:
     material : Material
     eye : (3,) float or None
     effects : Effects
+    exposure_gain, exposure_cap : (n,) float, optional
+        Over-exposure penalty: a vertex adds ``exposure_gain * max(0, c - exposure_cap)`` to
+        its ``|seen(c, t) - t|`` (VTK clamps at 1, so detail pushed past it is lost). None:
+        no penalty.
     """
 
     points: np.ndarray
@@ -46,6 +52,8 @@ class Problem:
     material: Material
     eye: np.ndarray | None
     effects: Effects
+    exposure_gain: np.ndarray | None = None
+    exposure_cap: np.ndarray | None = None
 
     @property
     def n(self) -> int:

@@ -51,8 +51,11 @@ class NumpyBackend(ObjectiveBackend):
     def data_terms(self, lights: LightArrays, softness: float = 0.0) -> np.ndarray:
         self.evaluations += 1
         p = self.problem
-        residual = np.abs(seen(self._shade(lights, softness), p.targets) - p.targets) * p.weights
-        return np.bincount(p.groups, residual, minlength=2)
+        c = self._shade(lights, softness)
+        residual = np.abs(seen(c, p.targets) - p.targets)
+        if p.exposure_gain is not None:
+            residual = residual + p.exposure_gain * np.maximum(c - p.exposure_cap, 0.0)
+        return np.bincount(p.groups, residual * p.weights, minlength=2)
 
     def data_terms_and_grad(self, lights: LightArrays, softness: float, abs_eps: float):
         """Smoothed data terms and their gradient.
@@ -77,8 +80,18 @@ class NumpyBackend(ObjectiveBackend):
                 value, slope = root - abs_eps, r / root
             else:
                 value, slope = np.abs(r), np.sign(r)
+            slope = slope * clipped
+            if p.exposure_gain is not None:  # smoothed hinge (|e| + e) / 2
+                e = c - p.exposure_cap
+                if abs_eps > 0:
+                    root = np.sqrt(e * e + abs_eps * abs_eps)
+                    hinge, dhinge = 0.5 * (root - abs_eps + e), 0.5 * (e / root + 1.0)
+                else:
+                    hinge, dhinge = np.maximum(e, 0.0), (e > 0).astype(float)
+                value = value + p.exposure_gain * hinge
+                slope = slope + p.exposure_gain * dhinge
             sums[:] = np.bincount(p.groups, value * p.weights, minlength=2)
-            return slope * p.weights * clipped
+            return slope * p.weights
 
         _, grad = self._shade(lights, softness, weights=dvalue_dc)
         return sums, grad
