@@ -1,6 +1,6 @@
 """The look of solved rigs on held-out meshes: seams, new saturation, contrast kept.
 
-Run ``python -m benchmarks.bench_look`` (8 held-out meshes x 3 seeds, about 5-8 minutes on a
+Run ``python -m benchmarks.bench_look`` (8 held-out meshes x 4 seeds, about 4-6 minutes on a
 loaded 2-core machine) or ``python -m benchmarks.bench_look --quick`` (CI: 3 meshes x 2
 seeds). Each scenario of :mod:`benchmarks.harness` is solved by a
 :class:`crayon_vtk.LightDesigner` with the default options (or ``--set key=value`` solve
@@ -10,7 +10,8 @@ options) and scored with :func:`benchmarks.harness.score` (compliance, rel. GT e
 The full run writes ``benchmarks/results/look.md`` (medians and worst per metric, overall and
 per mesh), ``look_cases.csv`` (one line per solve), ``look_gallery.png`` (start, strokes and
 solved rig on three meshes) and ``look_seam_mask.png`` (one case's seam pixels over its
-picture). ``--quick`` writes ``look_quick.md`` and ``look_quick.csv`` only.
+picture). ``--quick`` writes ``look_quick.md`` and ``look_quick.csv`` only (about 25 s).
+``--check`` exits 1 when one of issue 12's targets (:data:`TARGETS`) does not hold.
 """
 
 from __future__ import annotations
@@ -40,11 +41,11 @@ MESHES = [
     "stanford_bunny.ply",
     "mount_st_helens_dem.ply",
 ]
-SEEDS = 3
+SEEDS = 4
 QUICK_MESHES = ["sacrum_vhf.ply", "femur_left_vhf.ply", "heptoroid.ply"]
 QUICK_SEEDS = 2
 #: Meshes (and seed) of the gallery.
-GALLERY = [("pelvis_left_vhf.ply", 1), ("stanford_bunny.ply", 1), ("mount_st_helens_dem.ply", 2)]
+GALLERY = [("pelvis_left_vhf.ply", 1), ("heptoroid.ply", 2), ("mount_st_helens_dem.ply", 2)]
 
 #: Columns of the per-solve CSV, in order.
 COLUMNS = [
@@ -69,6 +70,7 @@ SUMMARY = [
     ("contrast_kept", "shape contrast kept (after / before)", 3, False),
     ("compliance", "compliance", 3, False),
     ("rel_gt_error", "rel. GT error", 3, True),
+    ("seam_incl_strokes", "seam, strokes included", 2, True),
     ("seam_start", "seam of the start rig", 2, True),
     ("saturated_start_pct", "saturated at start (% of model)", 2, True),
     ("seam_gt", "seam of the hidden rig", 2, True),
@@ -133,6 +135,30 @@ def summary_table(rows) -> list:
     return lines
 
 
+#: Issue 12's "must show": (column, statistic, bound, at most?).
+TARGETS = [
+    ("seam", "median", 0.15, True),
+    ("seam", "worst", 0.5, True),
+    ("new_saturation_pct", "median", 1.0, True),
+    ("new_saturation_pct", "worst", 5.0, True),
+    ("compliance", "median", 0.95, False),
+]
+
+
+def target_lines(rows) -> list:
+    """Markdown bullets: each of issue 12's targets, the measured value and whether it holds."""
+    out = []
+    for key, stat, bound, at_most in TARGETS:
+        vals = [r[key] for r in rows]
+        value = _median(vals) if stat == "median" else _worst(vals, at_most)
+        ok = value <= bound if at_most else value >= bound
+        sign = "<=" if at_most else ">="
+        out.append(
+            f"- {key} {stat} {sign} {bound:g}: {value:.3g} ({'holds' if ok else 'does not hold'})"
+        )
+    return out
+
+
 def write_csv(path: Path, rows) -> None:
     with path.open("w", newline="") as fh:
         w = csv.DictWriter(fh, fieldnames=COLUMNS)
@@ -155,6 +181,10 @@ def write_report(path: Path, rows, options: dict, seconds: float, quick: bool) -
         "model's pixel area), saturation in % of the model's pixels, both outside the strokes.",
         "",
         *summary_table(rows),
+        "",
+        "Issue 12's targets, over all solves:",
+        "",
+        *target_lines(rows),
         "",
         "Per solve: `" + ("look_quick.csv" if quick else "look_cases.csv") + "`.",
         "",
@@ -201,11 +231,12 @@ def write_gallery(path: Path, shots) -> None:
             if j == 0:
                 ax.set_ylabel(label, fontsize=9)
             ax.set_title(titles[j], fontsize=9)
-        ax_row[3].set_xlabel(
-            f"seam {row['seam']:.2f} diam., new sat. {row['new_saturation_pct']:.1f} %, "
-            f"contrast {row['contrast_kept']:.2f}, compliance {row['compliance']:.2f}",
-            fontsize=8,
+        ax_row[2].set_xlabel(
+            f"new saturated {row['new_saturation_pct']:.1f} % of the model, "
+            f"contrast kept {row['contrast_kept']:.2f}, compliance {row['compliance']:.2f}",
+            fontsize=7,
         )
+        ax_row[3].set_xlabel(f"seam {row['seam']:.2f} model diameters", fontsize=7)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
@@ -249,6 +280,9 @@ def main(argv=None) -> int:
     ap.add_argument("--meshes", nargs="*", default=None)
     ap.add_argument("--set", nargs="*", default=[], metavar="KEY=VALUE", help="solve options")
     ap.add_argument("--out", type=Path, default=RESULTS)
+    ap.add_argument(
+        "--check", action="store_true", help="exit 1 if one of issue 12's targets does not hold"
+    )
     args = ap.parse_args(argv)
     options = parse_options(args.set)
     meshes = args.meshes or (QUICK_MESHES if args.quick else MESHES)
@@ -280,9 +314,10 @@ def main(argv=None) -> int:
         write_gallery(args.out / "look_gallery.png", shots)
         worst = max(shots, key=lambda s: s[1]["seam"])
         write_seam_mask(args.out / "look_seam_mask.png", worst[2])
-    print("\n".join(summary_table(rows)))
+    print("\n".join(summary_table(rows) + target_lines(rows)))
     print(f"{len(rows)} solves in {seconds:.1f} s; wrote {args.out / (stem + '.md')}")
-    return 0
+    failed = [line for line in target_lines(rows) if line.endswith("(does not hold)")]
+    return 1 if args.check and failed else 0
 
 
 if __name__ == "__main__":

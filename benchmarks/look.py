@@ -36,10 +36,11 @@ Seam length (``seam``, in model diameters)
       own image (the step across the edge is visible).
 
     Seam pixels form the 1-pixel-wide outer rim of each visible hard cone edge. A curve of
-    length ``L`` pixels at angle ``t`` to the pixel grid covers ``L (|cos t| + |sin t|)``
-    4-connected rim pixels, ``4 L / pi`` on average over ``t``, so the seam length in pixels
-    is ``pi / 4`` times the number of seam pixels. It is divided by the *model diameter in
-    pixels*, the diameter of the disc with the model mask's area: ``2 sqrt(area / pi)``
+    length ``L`` pixels at angle ``t`` to the pixel grid has ``L max(|cos t|, |sin t|)`` rim
+    pixels (one per column or per row), ``L 2 sqrt(2) / pi`` (0.90 L) on average over ``t``,
+    so the seam length in pixels is ``pi / (2 sqrt(2))`` times the number of seam pixels. It
+    is divided by the *model diameter in pixels*, the diameter of the disc with the model
+    mask's area: ``2 sqrt(area / pi)``
     (independent of the model's orientation in the window). A soft spot whose light has faded
     below 4/255 at its cone has no seam pixels.
 
@@ -56,7 +57,8 @@ Shape contrast kept (``contrast_kept``, a ratio)
     blown-out or unlit areas lower it, since a clipped pixel has no contrast).
 
 ``seam_start`` and ``saturated_start_pct`` (all model pixels at ``>= 254/255``, bright
-strokes included) describe the starting rig on the same terms.
+strokes included) describe the starting rig on the same terms; ``seam_incl_strokes`` is the
+rig's seam length counted on the strokes too.
 
 Examples
 --------
@@ -75,6 +77,7 @@ Examples
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import numpy as np
 import pyvista as pv
@@ -95,10 +98,13 @@ SATURATED = 254.0 / 255.0
 CONTRAST_WINDOW = 5
 #: The strokes' rasterised region is grown by this many pixels before it is excluded.
 STROKE_DILATE_PX = 2
+#: Length in pixels of a curve per pixel of its rim (mean over directions, see above).
+PX_TO_LENGTH = math.pi / (2.0 * math.sqrt(2.0))
 #: Names of the metrics :func:`look_metrics` returns, in table order.
 FIELDS = (
     "seam",
     "seam_start",
+    "seam_incl_strokes",
     "new_saturation_pct",
     "saturated_start_pct",
     "contrast_kept",
@@ -257,13 +263,14 @@ def seam_mask(base: np.ndarray, wide: np.ndarray, model: np.ndarray) -> np.ndarr
 
     Examples
     --------
-    A lit disc of radius 10 on a dark model: its rim is a seam of about ``2 pi 10`` pixels.
+    A lit disc of radius 40 on a dark model: its rim is a seam of about ``2 pi 40`` pixels
+    (a little more: the rim lies just outside the disc).
 
-    >>> yy, xx = np.mgrid[:64, :64]
-    >>> inside = (yy - 32) ** 2 + (xx - 32) ** 2 <= 100
+    >>> yy, xx = np.mgrid[:100, :100]
+    >>> inside = (yy - 50) ** 2 + (xx - 50) ** 2 <= 40**2
     >>> base = np.where(inside, 0.6, 0.1)
-    >>> m = seam_mask(base, np.full((64, 64), 0.6), np.ones((64, 64), bool))
-    >>> round(float(m.sum() * np.pi / 4 / (2 * np.pi * 10)), 2)
+    >>> m = seam_mask(base, np.full((100, 100), 0.6), np.ones((100, 100), bool))
+    >>> round(float(m.sum() * PX_TO_LENGTH / (2 * np.pi * 40)), 2)
     1.01
     """
     gain = wide - base
@@ -303,7 +310,54 @@ def local_contrast(lum: np.ndarray, model: np.ndarray, size: int = CONTRAST_WIND
 
 
 def _seam_length(seam: np.ndarray, diameter_px: float) -> float:
-    return float(np.count_nonzero(seam) * math.pi / 4.0 / diameter_px) if diameter_px else 0.0
+    return float(np.count_nonzero(seam) * PX_TO_LENGTH / diameter_px) if diameter_px else 0.0
+
+
+@dataclass(frozen=True)
+class LookReference:
+    """What a case's look is measured against: its pixels under the starting lights.
+
+    Attributes
+    ----------
+    model, bright, dark : (h, w) bool, model pixels and the pens' dilated strokes
+    start : (h, w) float, luminance under the starting lights
+    seam_start : (h, w) bool, the starting rig's seam pixels outside the strokes
+    contrast_start : float, mean local contrast under the starting lights outside the strokes
+    """
+
+    model: np.ndarray
+    bright: np.ndarray
+    dark: np.ndarray
+    start: np.ndarray
+    seam_start: np.ndarray
+    contrast_start: float
+
+    @property
+    def outside(self) -> np.ndarray:
+        """(h, w) bool: model pixels outside both pens' strokes."""
+        return self.model & ~self.bright & ~self.dark
+
+
+def _reference(r: LookRenderer, start_lights, bright_ids, dark_ids) -> LookReference:
+    model = r.mask
+    bright, dark = r.pen_masks(bright_ids, dark_ids)
+    outside = model & ~bright & ~dark
+    start = r.luminance(start_lights)
+    seam0 = seam_mask(start, r.luminance(widened(start_lights)), model) & outside
+    c_start = local_contrast(start, model)[outside]
+    before = float(np.nanmean(c_start)) if np.isfinite(c_start).any() else math.nan
+    return LookReference(model, bright, dark, start, seam0, before)
+
+
+def look_reference(
+    prepared, material, start_lights, eye, bright_ids, dark_ids, *, window_size=WINDOW
+) -> LookReference:
+    """The :class:`LookReference` of a case (four renders), to pass to :func:`look_metrics`."""
+    r = LookRenderer(prepared, material, eye, window_size)
+    try:
+        return _reference(r, start_lights, bright_ids, dark_ids)
+    finally:
+        r.close()
 
 
 def look_metrics(
@@ -317,6 +371,7 @@ def look_metrics(
     *,
     window_size=WINDOW,
     images: bool = False,
+    reference: LookReference | None = None,
 ) -> dict:
     """Seam length, new saturation and kept contrast of ``lights`` against ``start_lights``.
 
@@ -332,37 +387,50 @@ def look_metrics(
         Also return the pictures under ``"images"``: a dict of (h, w) arrays ``start``,
         ``after`` (luminance), ``seam``, ``seam_start``, ``model``, ``bright``, ``dark``
         (bool), row 0 at the top (image order).
+    reference : LookReference, optional
+        :func:`look_reference` of the same prepared mesh, material, starting lights, eye,
+        strokes and window: saves three of the six renders when one case scores many rigs.
 
     Returns
     -------
     dict
-        ``seam``, ``seam_start`` (model diameters), ``new_saturation_pct``,
+        ``seam``, ``seam_start``, ``seam_incl_strokes`` (model diameters), ``new_saturation_pct``,
         ``saturated_start_pct`` (% of model pixels), ``contrast_kept`` (ratio),
         ``model_px`` and ``diameter_px``; see the module docstring.
+
+    Raises
+    ------
+    InvalidArgumentError
+        If ``reference`` was made for another window size.
     """
     r = LookRenderer(prepared, material, eye, window_size)
     try:
-        model = r.mask
-        bright, dark = r.pen_masks(bright_ids, dark_ids)
-        outside = model & ~bright & ~dark
-        start = r.luminance(start_lights)
+        if reference is None:
+            reference = _reference(r, start_lights, bright_ids, dark_ids)
+        elif reference.model.shape != r.mask.shape:
+            raise InvalidArgumentError(
+                f"reference is {reference.model.shape[::-1]} pixels, the window {r.window_size}"
+            )
         after = r.luminance(lights)
-        seam = seam_mask(after, r.luminance(widened(lights)), model) & outside
-        seam0 = seam_mask(start, r.luminance(widened(start_lights)), model) & outside
+        seam_all = seam_mask(after, r.luminance(widened(lights)), reference.model)
     finally:
         r.close()
+    ref = reference
+    model, start = ref.model, ref.start
+    seam = seam_all & ref.outside
     n_model = int(np.count_nonzero(model))
     diameter = 2.0 * math.sqrt(n_model / math.pi)
-    new_sat = (after >= SATURATED) & (start < SATURATED) & model & ~bright
-    c_start = local_contrast(start, model)[outside]
-    c_after = local_contrast(after, model)[outside]
-    before = float(np.nanmean(c_start)) if np.isfinite(c_start).any() else math.nan
+    new_sat = (after >= SATURATED) & (start < SATURATED) & model & ~ref.bright
+    c_after = local_contrast(after, model)[ref.outside]
+    before = ref.contrast_start
     kept = float(np.nanmean(c_after)) / before if before > 0 else math.nan
     out = {
         "seam": _seam_length(seam, diameter),
-        "seam_start": _seam_length(seam0, diameter),
-        "new_saturation_pct": 100.0 * np.count_nonzero(new_sat) / max(n_model, 1),
-        "saturated_start_pct": 100.0 * np.count_nonzero((start >= SATURATED) & model)
+        "seam_start": _seam_length(ref.seam_start, diameter),
+        "seam_incl_strokes": _seam_length(seam_all, diameter),
+        "new_saturation_pct": 100.0 * float(np.count_nonzero(new_sat)) / max(n_model, 1),
+        "saturated_start_pct": 100.0
+        * float(np.count_nonzero((start >= SATURATED) & model))
         / max(n_model, 1),
         "contrast_kept": kept,
         "model_px": n_model,
@@ -373,29 +441,55 @@ def look_metrics(
             "start": start,
             "after": after,
             "seam": seam,
-            "seam_start": seam0,
+            "seam_start": ref.seam_start,
             "model": model,
-            "bright": bright,
-            "dark": dark,
+            "bright": ref.bright,
+            "dark": ref.dark,
         }
         out["images"] = {k: v[::-1] for k, v in flip.items()}
     return out
 
 
+#: References of the cases :func:`case_look` scored last: id -> (case, reference).
+_CASE_REFERENCES: dict = {}
+#: How many cases' references :func:`case_look` keeps (about 1.5 MB each at 400x400).
+CASE_CACHE = 32
+
+
 def case_look(case, lights, *, window_size=WINDOW, images: bool = False) -> dict:
     """:func:`look_metrics` of ``lights`` on a :class:`benchmarks.harness.Case`.
 
-    The harness's designers use the default :class:`crayon_vtk.Material`.
+    The harness's designers use the default :class:`crayon_vtk.Material`. The case's
+    :class:`LookReference` is kept for the last :data:`CASE_CACHE` cases, so scoring more
+    rigs on a case costs two renders each.
     """
     painted = case.painted
+    bright, dark = np.flatnonzero(painted > 0), np.flatnonzero(painted < 0)
+    key = (id(case), tuple(window_size))
+    hit = _CASE_REFERENCES.get(key)
+    if hit is None or hit[0] is not case:
+        ref = look_reference(
+            case.prepared,
+            Material(),
+            case.start_lights,
+            case.eye,
+            bright,
+            dark,
+            window_size=window_size,
+        )
+        _CASE_REFERENCES[key] = (case, ref)  # holding the case keeps its id unique
+        while len(_CASE_REFERENCES) > CASE_CACHE:
+            _CASE_REFERENCES.pop(next(iter(_CASE_REFERENCES)))
+        hit = _CASE_REFERENCES[key]
     return look_metrics(
         case.prepared,
         Material(),
         case.start_lights,
         lights,
         case.eye,
-        np.flatnonzero(painted > 0),
-        np.flatnonzero(painted < 0),
+        bright,
+        dark,
         window_size=window_size,
         images=images,
+        reference=hit[1],
     )
