@@ -35,6 +35,28 @@ DEFICIT_CAP = 1.5
 DEFICIT_GAIN = 3.0
 
 
+def pen_balance(signs) -> np.ndarray:
+    """(h,) weights of mean 1 that give each pen used the same total weight.
+
+    f_change is a mean over V_h (paper 4.2): with 7,000 dark and 260 bright hit vertices
+    the bright strokes would weigh 4% of it, and a light for them could not lower f by
+    ``min_gain``. Each pen counts equally instead; with one pen this is all ones.
+
+    Examples
+    --------
+    >>> from crayon_vtk.problem import pen_balance
+    >>> pen_balance([1, 1, 1, -1]).tolist()
+    [0.6666666666666666, 0.6666666666666666, 0.6666666666666666, 2.0]
+    """
+    signs = np.asarray(signs, float)
+    out = np.ones(len(signs))
+    pens = [signs > 0, signs < 0]
+    used = [p for p in pens if p.any()]
+    for p in used:
+        out[p] = len(signs) / (len(used) * p.sum())
+    return out
+
+
 @dataclass
 class SolveProblem:
     """Everything one solve works on, in the designer's normalised :class:`Frame`.
@@ -92,7 +114,8 @@ class SolveProblem:
             size = min(self.n_hits, VISIBILITY_SAMPLE)
             sel = np.sort(self.rng.choice(self.n_hits, size=size, replace=False))
             vis = bin_visibility(pm, self.hit_ids[sel], opts.n_bins)
-        ids, signs, weights = self.hit_ids[sel], self.hit_sign[sel], np.ones(len(sel))
+        ids, signs = self.hit_ids[sel], self.hit_sign[sel]
+        weights = pen_balance(signs)
         c = np.minimum(backend.intensities(LightArrays.from_spotlights(rig, self.frame)), 1.0)
         deficit = (self.backend_problem.targets - c)[self.n_hits :]
         low = np.flatnonzero(deficit > DEFICIT_FLOOR)
@@ -233,7 +256,7 @@ def build_problem(
     ids = np.concatenate([hit_ids, other])
     weights = np.concatenate(
         [
-            np.full(len(hit_ids), PAPER_WEIGHTS.change / len(hit_ids)),
+            PAPER_WEIGHTS.change * pen_balance(hit_sign) / len(hit_ids),
             np.full(len(other), PAPER_WEIGHTS.retain / max(len(other), 1)),
         ]
     )
