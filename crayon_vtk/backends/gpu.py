@@ -22,19 +22,30 @@ from dataclasses import dataclass, field
 from importlib import resources
 
 import numpy as np
-import vtk
+from vtkmodules.vtkCommonCore import VTK_FLOAT, reference
+from vtkmodules.vtkRenderingCore import vtkRenderWindow
+from vtkmodules.vtkRenderingOpenGL2 import (
+    vtkOpenGLFramebufferObject,
+    vtkOpenGLRenderUtilities,
+    vtkOpenGLVertexArrayObject,
+    vtkTextureObject,
+)
 
-from ..errors import BackendUnavailableError
-from ..shading import Effects, LightArrays
+from ..errors import BackendUnavailableError, InvalidArgumentError
+from ..shading import Effects, LightArrays, LightGradient
 from .base import ObjectiveBackend, Problem
 
 #: Lights per shader pass; a rig with more is evaluated in several passes whose
 #: intensities are accumulated before the clamp (the clamp makes data terms non-additive).
 MAX_LIGHTS = 16
-#: Oldest OpenGL with GLSL 1.50, texelFetch and float render targets.
+#: Lights per gradient pass: 8 derivative floats each in two RGBA targets, plus one target
+#: for the value, is 7 of the 8 draw buffers OpenGL 3.2 guarantees.
+GRAD_LIGHTS = 3
+GRAD_TARGETS = 1 + 2 * GRAD_LIGHTS
+#: Oldest OpenGL with GLSL 1.50, texelFetch, float render targets and 8 draw buffers.
 MIN_GL_VERSION = (3, 2)
 
-_FLOAT = vtk.VTK_FLOAT
+_FLOAT = VTK_FLOAT
 _GL_SCISSOR_TEST = 0x0C11
 _GL_COLOR_BUFFER_BIT = 0x00004000
 
@@ -64,7 +75,7 @@ def used_rows(n: int, side: int) -> int:
 
 def gl_version(window) -> tuple[int, int]:
     """(major, minor) OpenGL version of an initialised ``vtkOpenGLRenderWindow``; (0, 0) if none."""
-    major, minor = vtk.reference(0), vtk.reference(0)
+    major, minor = reference(0), reference(0)
     window.GetOpenGLVersion(major, minor)
     return int(major), int(minor)
 
@@ -89,7 +100,7 @@ def _require_context(window) -> None:
 
 
 def _offscreen_window():
-    window = vtk.vtkRenderWindow()  # the factory picks EGL, else OSMesa, else X
+    window = vtkRenderWindow()  # the factory picks EGL, else OSMesa, else X
     window.SetOffScreenRendering(1)
     window.SetSize(1, 1)  # the passes draw into their own framebuffers
     return window
@@ -97,17 +108,17 @@ def _offscreen_window():
 
 def _float_texture(window, side: int, comps: int, data: np.ndarray | None = None):
     """A ``side`` x ``side`` float texture with nearest filtering (texels are read exactly)."""
-    tex = vtk.vtkTextureObject()
+    tex = vtkTextureObject()
     tex.SetContext(window)
     _fill_texture(tex, side, comps, data)
     return tex
 
 
 def _fill_texture(tex, side: int, comps: int, data: np.ndarray | None) -> None:
-    tex.SetMinificationFilter(vtk.vtkTextureObject.Nearest)
-    tex.SetMagnificationFilter(vtk.vtkTextureObject.Nearest)
-    tex.SetWrapS(vtk.vtkTextureObject.ClampToEdge)
-    tex.SetWrapT(vtk.vtkTextureObject.ClampToEdge)
+    tex.SetMinificationFilter(vtkTextureObject.Nearest)
+    tex.SetMagnificationFilter(vtkTextureObject.Nearest)
+    tex.SetWrapS(vtkTextureObject.ClampToEdge)
+    tex.SetWrapT(vtkTextureObject.ClampToEdge)
     ok = (
         tex.Allocate2D(side, side, comps, _FLOAT)
         if data is None
@@ -119,35 +130,45 @@ def _fill_texture(tex, side: int, comps: int, data: np.ndarray | None) -> None:
 
 @dataclass
 class _Target:
-    """A float texture with the framebuffer that renders into it."""
+    """Float textures of one size with the framebuffer that renders into all of them."""
 
-    texture: object
+    textures: list
     fbo: object
     side: int
 
+    @property
+    def texture(self):
+        return self.textures[0]
+
     @classmethod
-    def create(cls, window, side: int, comps: int) -> _Target:
-        tex = _float_texture(window, side, comps)
-        fbo = vtk.vtkOpenGLFramebufferObject()
+    def create(cls, window, side: int, comps: int, count: int = 1) -> _Target:
+        textures = [_float_texture(window, side, comps) for _ in range(count)]
+        fbo = vtkOpenGLFramebufferObject()
         fbo.SetContext(window)
         fbo.SaveCurrentBindingsAndBuffers()
         try:
             fbo.Bind()
-            fbo.AddColorAttachment(0, tex)
-            fbo.ActivateDrawBuffer(0)
+            for k, tex in enumerate(textures):
+                fbo.AddColorAttachment(k, tex)
+            fbo.ActivateDrawBuffers(count)
             fbo.ActivateReadBuffer(0)
-            complete = fbo.CheckFrameBufferStatus(vtk.vtkOpenGLFramebufferObject.GetBothMode())
+            complete = fbo.CheckFrameBufferStatus(vtkOpenGLFramebufferObject.GetBothMode())
         finally:
             fbo.RestorePreviousBindingsAndBuffers()
         if not complete:
             raise BackendUnavailableError(
-                f"a {side}x{side} float framebuffer is not renderable here"
+                f"a {side}x{side} float framebuffer with {count} targets is not renderable here"
             )
-        return cls(tex, fbo, side)
+        return cls(textures, fbo, side)
+
+    def bind(self) -> None:
+        self.fbo.Bind()
+        self.fbo.ActivateDrawBuffers(len(self.textures))
 
     def release(self, window) -> None:
         self.fbo.ReleaseGraphicsResources(window)
-        self.texture.ReleaseGraphicsResources(window)
+        for tex in self.textures:
+            tex.ReleaseGraphicsResources(window)
 
 
 @dataclass
@@ -158,14 +179,19 @@ class _Buffers:
     data: list  # points+target, normals+weight, reflect(V, N)+group: RGBA32F each
     levels: list  # _Target of sides side, side/2, ..., 1 (RG32F)
     accum: list = field(default_factory=list)  # two R32F _Targets, only for > MAX_LIGHTS lights
+    #: GRAD_TARGETS RGBA32F textures per level, side .. 1; made by the first gradient call
+    grad_levels: list = field(default_factory=list)
+
+    def targets(self) -> list:
+        return self.levels + self.accum + self.grad_levels
 
     def all_textures(self) -> list:
-        return self.data + [t.texture for t in self.levels + self.accum]
+        return self.data + [tex for t in self.targets() for tex in t.textures]
 
     def release(self, window) -> None:
         for tex in self.data:
             tex.ReleaseGraphicsResources(window)
-        for target in self.levels + self.accum:
+        for target in self.targets():
             target.release(window)
 
 
@@ -193,14 +219,14 @@ def _vertex_data(problem: Problem, side: int) -> list[np.ndarray]:
     return out
 
 
-def _light_uniforms(lights: LightArrays, start: int, stop: int) -> dict:
-    """Flat float32 uniform arrays for lights ``start:stop``."""
+def _light_uniforms(lights: LightArrays, start: int, stop: int, sine: bool = False) -> dict:
+    """Flat float32 uniform arrays for lights ``start:stop`` (``u_sin`` for the gradient)."""
     sl = slice(start, stop)
 
     def flat(a):
         return [float(v) for v in np.asarray(a[sl], dtype=np.float32).reshape(-1)]
 
-    return {
+    out = {
         "u_pos": (3, flat(lights.position)),
         "u_dir": (3, flat(lights.direction)),
         "u_att": (3, flat(lights.attenuation)),
@@ -209,6 +235,17 @@ def _light_uniforms(lights: LightArrays, start: int, stop: int) -> dict:
         "u_exp": (1, flat(lights.exponent)),
         "u_spot": (1, flat(lights.is_spot.astype(float))),
     }
+    if sine:
+        out["u_sin"] = (1, flat(np.sin(lights.cone)))
+    return out
+
+
+def _set_light_uniforms(program, lights: LightArrays, start: int, stop: int, sine=False) -> None:
+    program.SetUniformi("u_m", stop - start)
+    if stop > start:
+        for name, (comps, values) in _light_uniforms(lights, start, stop, sine).items():
+            setter = program.SetUniform3fv if comps == 3 else program.SetUniform1fv
+            setter(name, stop - start, values)
 
 
 class _Pass:
@@ -216,10 +253,10 @@ class _Pass:
 
     def __init__(self, window, fragment: str):
         self.window = window
-        self.vertex = vtk.vtkOpenGLRenderUtilities.GetFullScreenQuadVertexShader()
+        self.vertex = vtkOpenGLRenderUtilities.GetFullScreenQuadVertexShader()
         self.fragment = fragment
         self.program = None
-        self.vao = vtk.vtkOpenGLVertexArrayObject()
+        self.vao = vtkOpenGLVertexArrayObject()
         self._vao_ready = False
 
     def bind(self):
@@ -234,7 +271,7 @@ class _Pass:
         else:
             cache.ReadyShaderProgram(self.program)
         if not self._vao_ready:
-            vtk.vtkOpenGLRenderUtilities.PrepFullScreenVAO(self.window, self.vao, self.program)
+            vtkOpenGLRenderUtilities.PrepFullScreenVAO(self.window, self.vao, self.program)
             self._vao_ready = True
         return self.program
 
@@ -243,7 +280,7 @@ class _Pass:
 
     def draw(self) -> None:
         self.vao.Bind()
-        vtk.vtkOpenGLRenderUtilities.DrawFullScreenQuad()
+        vtkOpenGLRenderUtilities.DrawFullScreenQuad()
         self.vao.Release()
 
     def release_vao(self) -> None:
@@ -253,7 +290,7 @@ class _Pass:
         self._vao_ready = False
 
 
-def _defines(effects: Effects, intensity: bool, has_base: bool) -> str:
+def _defines(effects: Effects, intensity: bool = False, has_base: bool = False) -> str:
     names = [
         n
         for n, on in (
@@ -265,7 +302,8 @@ def _defines(effects: Effects, intensity: bool, has_base: bool) -> str:
         )
         if on
     ]
-    return "\n".join([f"#define MAX_LIGHTS {MAX_LIGHTS}"] + [f"#define {n}" for n in names])
+    head = [f"#define MAX_LIGHTS {MAX_LIGHTS}", f"#define GRAD_LIGHTS {GRAD_LIGHTS}"]
+    return "\n".join(head + [f"#define {n}" for n in names])
 
 
 class GpuBackend(ObjectiveBackend):
@@ -275,8 +313,11 @@ class GpuBackend(ObjectiveBackend):
     ----------
     render_window : vtkOpenGLRenderWindow or pyvista.Plotter, optional
         Evaluate inside this window's GL context (e.g. ``plotter.ren_win``) without changing
-        what it shows. Given a plotter, the backend is also closed when the plotter closes.
-        Default: an own 1x1 offscreen window.
+        what it shows. Default: an own 1x1 offscreen window. Whoever holds the backend
+        closes it before the window is finalised (the plotter component does, through
+        ``LightDesigner.close()`` in its ``__plotter_close__``); a window finalised first
+        frees the backend's GL objects with its context and the backend then refuses to
+        evaluate.
 
     Raises
     ------
@@ -288,21 +329,22 @@ class GpuBackend(ObjectiveBackend):
     Float32 throughout: intensities agree with :class:`NumpyBackend` to about 1e-6, except at
     vertices whose cone test (``softness = 0``) or lit/unlit test with specular lies within
     float32 rounding of the cut, where either side may be taken. Rigs of more than
-    :data:`MAX_LIGHTS` lights take several passes.
+    :data:`MAX_LIGHTS` lights take several shading passes.
+
+    :meth:`data_terms_and_grad` (analytic gradients, as numpy's) takes one shading pass for
+    c, then one gradient pass per :data:`GRAD_LIGHTS` lights writing the value and the 8
+    derivatives per light into :data:`GRAD_TARGETS` float render targets, each reduced by
+    the same 2x2 sum pyramid and read back as one texel.
 
     Examples
     --------
     >>> from crayon_vtk.backends.gpu import GpuBackend
     >>> GpuBackend.name, GpuBackend.has_gradient
-    ('gpu', False)
+    ('gpu', True)
     """
 
     name = "gpu"
-    has_gradient = False
-    #: Forward-difference step (in the solver's parameters) that float32 values support:
-    #: scipy's default 1e-8 moves f less than float32 resolves, so the gradient is noise.
-    #: Measured: L-BFGS-B with eps=1e-4 reaches numpy's f; with 1e-8 it stops 30x higher.
-    finite_difference_step = 1e-4
+    has_gradient = True
 
     def __init__(self, render_window=None):
         super().__init__()
@@ -324,11 +366,9 @@ class GpuBackend(ObjectiveBackend):
             raise
         self.window.PushContext()
         try:
-            self.max_side = int(vtk.vtkTextureObject.GetMaximumTextureSize(self.window))
+            self.max_side = int(vtkTextureObject.GetMaximumTextureSize(self.window))
         finally:
             self.window.PopContext()
-        if plotter is not None:
-            _close_with(plotter, self)
 
     # -- problem -------------------------------------------------------------------------
     def set_problem(self, problem: Problem) -> None:
@@ -336,14 +376,16 @@ class GpuBackend(ObjectiveBackend):
 
         Raises
         ------
-        ValueError
+        InvalidArgumentError
+            The problem has a specular term but no eye position.
+        BackendUnavailableError
             The problem needs a texture larger than the driver's maximum.
         """
         if problem.effects.specular and problem.eye is None:
-            raise ValueError("the specular term needs an eye position")
+            raise InvalidArgumentError("the specular term needs an eye position")
         side = texture_side(problem.n)
         if side > self.max_side:
-            raise ValueError(
+            raise BackendUnavailableError(
                 f"{problem.n} vertices need a {side}x{side} texture; this GL allows "
                 f"{self.max_side}x{self.max_side}"
             )
@@ -358,12 +400,15 @@ class GpuBackend(ObjectiveBackend):
 
     def _create_buffers(self, side: int) -> _Buffers:
         data = [_float_texture(self.window, side, 4) for _ in range(3)]
+        return _Buffers(side, data, self._create_pyramid(side, 1, comps=2))
+
+    def _create_pyramid(self, side: int, count: int, comps: int = 4) -> list:
+        """Render targets of sides ``side``, ``side / 2``, ..., 1 with ``count`` textures each."""
         levels = []
-        s = side
-        while s >= 1:
-            levels.append(_Target.create(self.window, s, 2))
-            s //= 2
-        return _Buffers(side, data, levels)
+        while side >= 1:
+            levels.append(_Target.create(self.window, side, comps, count))
+            side //= 2
+        return levels
 
     # -- evaluation ------------------------------------------------------------------------
     def data_terms(self, lights: LightArrays, softness: float = 0.0) -> np.ndarray:
@@ -388,11 +433,69 @@ class GpuBackend(ObjectiveBackend):
             out = self._download(self._buffers.levels[0].texture, side * side, 2)
         return out.reshape(-1, 2)[:n, 0].astype(float)
 
+    def data_terms_and_grad(self, lights: LightArrays, softness: float, abs_eps: float):
+        """Smoothed data terms and their gradient, as :class:`NumpyBackend`'s (float32).
+
+        Returns
+        -------
+        sums : (2,) float
+            ``sum w (sqrt(r^2 + eps^2) - eps)`` over hit and other vertices.
+        grad : LightGradient
+            Of ``sums.sum()``: position, direction (m, 3), intensity, cone (m,).
+        """
+        self.evaluations += 1
+        m = lights.m
+        grad = LightGradient(np.zeros((m, 3)), np.zeros((m, 3)), np.zeros(m), np.zeros(m))
+        if self._require_problem().n == 0:
+            return np.zeros(2), grad
+        sums = np.zeros(2)
+        with self._context():
+            if not self._buffers.grad_levels:
+                self._buffers.grad_levels = self._create_pyramid(self._buffers.side, GRAD_TARGETS)
+                self._clear_targets()
+            self._shade(lights, softness, intensity=True)
+            for k, start in enumerate(range(0, max(m, 1), GRAD_LIGHTS)):
+                stop = min(start + GRAD_LIGHTS, m)
+                self._grad_pass(lights, start, stop, softness, abs_eps)
+                self._reduce(self._buffers.grad_levels)
+                top = self._buffers.grad_levels[-1]
+                out = np.array([self._download(tex, 1, 4) for tex in top.textures], dtype=float)
+                if k == 0:
+                    sums = out[0, :2]
+                for j in range(stop - start):
+                    a, b = out[1 + 2 * j], out[2 + 2 * j]
+                    grad.position[start + j] = a[:3]
+                    grad.intensity[start + j] = a[3]
+                    grad.direction[start + j] = b[:3]
+                    grad.cone[start + j] = b[3]
+        return sums, grad
+
+    def _grad_pass(self, lights, start, stop, softness, abs_eps) -> None:
+        p = self.problem
+        key = ("grad", p.effects.specular, p.effects.cone, p.effects.attenuation)
+        program = self._pass(key).bind()
+        m = p.material
+        target = self._buffers.grad_levels[0]
+        program.SetUniformi("u_n", p.n)
+        program.SetUniformi("u_side", target.side)
+        for name, value in (
+            ("u_diffuse", m.diffuse),
+            ("u_specular", m.specular),
+            ("u_power", m.specular_power),
+            ("u_softness", softness),
+            ("u_eps", abs_eps),
+        ):
+            program.SetUniformf(name, float(value))
+        _set_light_uniforms(program, lights, start, stop, sine=True)
+        inputs = dict(zip(("u_points", "u_normals", "u_extra"), self._buffers.data))
+        inputs["u_c"] = self._buffers.levels[0].texture
+        self._draw(key, program, inputs, target, used_rows(p.n, target.side))
+
     def _require_problem(self) -> Problem:
         if self._closed:
             raise BackendUnavailableError("the GPU backend is closed")
         if self.problem is None:
-            raise ValueError("set_problem() must be called before evaluating")
+            raise InvalidArgumentError("set_problem() must be called before evaluating")
         return self.problem
 
     def _shade(self, lights: LightArrays, softness: float, intensity: bool) -> None:
@@ -424,7 +527,6 @@ class GpuBackend(ObjectiveBackend):
         m = p.material
         program.SetUniformi("u_n", p.n)
         program.SetUniformi("u_side", target.side)
-        program.SetUniformi("u_m", stop - start)
         for name, value in (
             ("u_ambient", m.ambient),
             ("u_diffuse", m.diffuse),
@@ -433,23 +535,22 @@ class GpuBackend(ObjectiveBackend):
             ("u_softness", softness),
         ):
             program.SetUniformf(name, float(value))
-        if stop > start:
-            for name, (comps, values) in _light_uniforms(lights, start, stop).items():
-                setter = program.SetUniform3fv if comps == 3 else program.SetUniform1fv
-                setter(name, stop - start, values)
+        _set_light_uniforms(program, lights, start, stop)
         inputs = dict(zip(("u_points", "u_normals", "u_extra"), self._buffers.data))
         if base is not None:
             inputs["u_base"] = base.texture
         self._draw(key, program, inputs, target, used_rows(p.n, target.side))
 
-    def _reduce(self) -> None:
-        """Sum 2x2 blocks level by level down to the 1x1 texel."""
-        levels = self._buffers.levels
+    def _reduce(self, levels=None) -> None:
+        """Sum 2x2 blocks level by level down to the 1x1 texel (every target of a level)."""
+        levels = self._buffers.levels if levels is None else levels
+        key = ("reduce", len(levels[0].textures))
         rows = used_rows(self.problem.n, levels[0].side)
         for src, dst in zip(levels[:-1], levels[1:]):
             rows = (rows + 1) // 2
-            program = self._pass(("reduce",)).bind()
-            self._draw(("reduce",), program, {"u_source": src.texture}, dst, rows)
+            program = self._pass(key).bind()
+            inputs = {f"u_source{k}": tex for k, tex in enumerate(src.textures)}
+            self._draw(key, program, inputs, dst, rows)
 
     def _draw(self, key, program, inputs: dict, target: _Target, rows: int) -> None:
         """Draw pass ``key`` into the first ``rows`` rows of ``target``.
@@ -460,8 +561,7 @@ class GpuBackend(ObjectiveBackend):
         for name, tex in inputs.items():
             tex.Activate()
             program.SetUniformi(name, tex.GetTextureUnit())
-        target.fbo.Bind()
-        target.fbo.ActivateDrawBuffer(0)
+        target.bind()
         target.fbo.Start(target.side, target.side)  # viewport = texture; blend, depth, scissor off
         state = self.window.GetState()
         state.vtkglEnable(_GL_SCISSOR_TEST)
@@ -473,9 +573,8 @@ class GpuBackend(ObjectiveBackend):
     def _clear_targets(self) -> None:
         """Zero every render target once per problem (the passes leave unused rows alone)."""
         state = self.window.GetState()
-        for target in self._buffers.levels + self._buffers.accum:
-            target.fbo.Bind()
-            target.fbo.ActivateDrawBuffer(0)
+        for target in self._buffers.targets():
+            target.bind()
             target.fbo.Start(target.side, target.side)
             state.vtkglColorMask(1, 1, 1, 1)
             state.vtkglClearColor(0.0, 0.0, 0.0, 0.0)
@@ -485,6 +584,10 @@ class GpuBackend(ObjectiveBackend):
         if key not in self._passes:
             if key[0] == "reduce":
                 source = _shader_source("reduce_fs.glsl")
+                source = source.replace("//CRAYON::Defines", f"#define TARGETS {key[1]}")
+            elif key[0] == "grad":
+                defines = _defines(Effects(*key[1:]))
+                source = _shader_source("grad_fs.glsl").replace("//CRAYON::Defines", defines)
             else:
                 _, spec, cone, att, intensity, has_base = key
                 defines = _defines(Effects(spec, cone, att), intensity, has_base)
@@ -538,9 +641,6 @@ class GpuBackend(ObjectiveBackend):
             self.window.Finalize()
         self.window = None
 
-    # pyvista calls this on plotter.close() for objects in plotter._components.
-    __plotter_close__ = close
-
     def __del__(self):
         try:
             self.close()
@@ -577,9 +677,3 @@ class _BoundContext:
         b.window.PopContext()
         return False
 
-
-def _close_with(plotter, backend: GpuBackend) -> None:
-    """Have ``plotter.close()`` close ``backend`` (before the window loses its context)."""
-    components = getattr(plotter, "_components", None)
-    if isinstance(components, list):
-        components.append(backend)

@@ -1,0 +1,150 @@
+//VTK::System::Dec
+//VTK::Output::Dec
+//CRAYON::Defines
+
+// Value and gradient of the smoothed data terms, one texel per vertex, for lights
+// [0, u_m) of a chunk of at most GRAD_LIGHTS (3): crayon_vtk.shading.shade(weights=...) per
+// vertex, as numpy_backend.NumpyBackend.data_terms_and_grad. Seven RGBA render targets:
+//   0: w v(c) in R (group 0, hit) or G (group 1, V_other), v = sqrt(r^2 + eps^2) - eps
+//   1 + 2j: dF/dp_j (xyz), dF/dI_j (w)        2 + 2j: dF/da_j (xyz), dF/dpsi_j (w)
+// with F = sum_i w_i v(c_i). c comes from the shading pass (u_c), which has seen all lights.
+
+in vec2 texCoord;
+
+uniform sampler2D u_points;   // xyz position, w target t
+uniform sampler2D u_normals;  // xyz unit normal, w weight
+uniform sampler2D u_extra;    // xyz reflect(V, N), w group
+uniform sampler2D u_c;        // r: unclamped intensity from every light
+
+uniform int u_n;
+uniform int u_side;
+uniform int u_m;              // lights in this chunk, <= GRAD_LIGHTS
+uniform vec3 u_pos[GRAD_LIGHTS];
+uniform vec3 u_dir[GRAD_LIGHTS];
+uniform vec3 u_att[GRAD_LIGHTS];
+uniform float u_int[GRAD_LIGHTS];
+uniform float u_cos[GRAD_LIGHTS];
+uniform float u_sin[GRAD_LIGHTS];  // sin(cone half-angle): d cos(psi) / d psi = -sin(psi)
+uniform float u_exp[GRAD_LIGHTS];
+uniform float u_spot[GRAD_LIGHTS];
+uniform float u_diffuse;
+uniform float u_specular;
+uniform float u_power;
+uniform float u_softness;
+uniform float u_eps;               // smoothing of |r|; 0 = exact |r| with sign(r)
+
+void main()
+{
+  vec4 g[2 * GRAD_LIGHTS];
+  for (int k = 0; k < 2 * GRAD_LIGHTS; ++k)
+  {
+    g[k] = vec4(0.0);
+  }
+  vec4 value = vec4(0.0);
+  ivec2 ij = ivec2(texCoord * float(u_side));
+  if (ij.y * u_side + ij.x < u_n)
+  {
+    vec4 pt = texelFetch(u_points, ij, 0);
+    vec4 nw = texelFetch(u_normals, ij, 0);
+    vec4 ex = texelFetch(u_extra, ij, 0);
+    float c = texelFetch(u_c, ij, 0).r;
+    float t = pt.w;
+    float w = nw.w;
+    // numpy_backend.seen(): c is clamped at 1 only against a saturated target.
+    bool clipped = c < 1.0 || t < 1.0;
+    float r = (clipped ? c : 1.0) - t;
+    float v;
+    float slope;
+    if (u_eps > 0.0)
+    {
+      float root = sqrt(r * r + u_eps * u_eps);
+      v = r * r / (root + u_eps);  // = root - eps without the float32 cancellation
+      slope = r / root;
+    }
+    else
+    {
+      v = abs(r);
+      slope = sign(r);
+    }
+    value = ex.w < 0.5 ? vec4(w * v, 0.0, 0.0, 0.0) : vec4(0.0, w * v, 0.0, 0.0);
+    float k = clipped ? w * slope : 0.0;  // dF / dc_i
+    vec3 x = pt.xyz;
+    vec3 n = nw.xyz;
+    vec3 vr = ex.xyz;
+    for (int j = 0; j < u_m; ++j)
+    {
+      vec3 dx = x - u_pos[j];
+      float d = max(length(dx), 1e-12);
+      vec3 l = dx / d;
+      float ndl = -dot(n, l);
+      float h = 1.0;
+      float dh_dd = 0.0;
+#ifdef ATTENUATION
+      float q = u_att[j].x + u_att[j].y * d + u_att[j].z * d * d;
+      h = 1.0 / q;
+      dh_dd = -(u_att[j].y + 2.0 * u_att[j].z * d) * h * h;
+#endif
+      float cd = 0.0;
+      float s = 1.0;
+      float ds_dcd = 0.0;
+      float ds_dpsi = 0.0;
+#ifdef CONE
+      cd = dot(l, u_dir[j]);
+      if (u_spot[j] != 0.0)
+      {
+        float e = u_exp[j];
+        float cdp = max(cd, 0.0);
+        float pe = e == 0.0 ? 1.0 : (cdp > 0.0 ? pow(cdp, e) : 0.0);
+        float dpe = (cdp > 0.0 && e != 0.0) ? e * pow(cdp, e - 1.0) : 0.0;
+        float gate;
+        if (u_softness > 0.0)
+        {
+          float u = clamp((cd - u_cos[j]) / u_softness + 0.5, 0.0, 1.0);
+          gate = u * u * (3.0 - 2.0 * u);
+          float dgate = 6.0 * u * (1.0 - u) / u_softness;
+          ds_dcd = gate * dpe + dgate * pe;
+          ds_dpsi = dgate * u_sin[j] * pe;
+        }
+        else
+        {
+          gate = cd >= u_cos[j] ? 1.0 : 0.0;
+          ds_dcd = gate * dpe;
+        }
+        s = gate * pe;
+      }
+#endif
+      float att = h * s;
+      float lit = att * ndl;
+      if (lit <= 0.0 || k == 0.0)
+      {
+        continue;
+      }
+      float kI = k * u_int[j];
+      float pw = 0.0;
+      float a3 = 0.0;
+      float rv = 0.0;
+#ifdef SPECULAR
+      rv = dot(l, vr);
+      float mrv = max(rv, 1e-5);
+      pw = pow(mrv, u_power);
+      a3 = rv > 1e-5 ? kI * u_specular * att * u_power * pow(mrv, u_power - 1.0) : 0.0;
+#endif
+      float a1 = kI * (u_diffuse * ndl + u_specular * pw);  // coefficient of d(att)
+      float a2 = kI * u_diffuse * att;                      // coefficient of d(N.-L)
+      float inv_d = 1.0 / d;
+      float h_ds = h * ds_dcd;
+      float alpha = a1 * (-s * dh_dd + h_ds * cd * inv_d) + a2 * ndl * inv_d + a3 * rv * inv_d;
+      vec3 dp = alpha * l + (a2 * inv_d) * n - (a1 * h_ds * inv_d) * u_dir[j] - (a3 * inv_d) * vr;
+      float di = k * (u_diffuse * lit + u_specular * att * pw);
+      g[2 * j] = vec4(dp, di);
+      g[2 * j + 1] = vec4((a1 * h_ds) * l, a1 * h * ds_dpsi);
+    }
+  }
+  gl_FragData[0] = value;
+  gl_FragData[1] = g[0];
+  gl_FragData[2] = g[1];
+  gl_FragData[3] = g[2];
+  gl_FragData[4] = g[3];
+  gl_FragData[5] = g[4];
+  gl_FragData[6] = g[5];
+}
