@@ -11,6 +11,7 @@ specular term jumps there, are given weight 0 and left out of the per-vertex com
 from __future__ import annotations
 
 import ctypes
+import dataclasses
 import json
 import logging
 import os
@@ -20,13 +21,17 @@ import sys
 import numpy as np
 import pytest
 
+import crayon_vtk.backends as backends
 from crayon_vtk import Material, PreparedMesh
-from crayon_vtk.backends import GPU_CROSSOVER_VERTICES, NumpyBackend, make_backend
+from crayon_vtk.backends import NumpyBackend, make_backend
 from crayon_vtk.backends.base import Problem
 from crayon_vtk.errors import BackendUnavailableError, InvalidArgumentError
 from crayon_vtk.shading import Effects, Frame, LightArrays
 
 REL_TERMS = 1e-5  # data terms, relative
+#: gradient, per field, relative to its largest |component|: measured <= 9e-6 (pelvis, every
+#: combination, 1-20 lights; the smoothstep's (cd - cos) / softness costs most digits)
+REL_GRAD = 5e-5
 ABS_INTENSITY = 1e-5  # per-vertex intensities, absolute
 CONE_MARGIN = 1e-5  # |L.a - cos(cone)| below this: the hard cut is float32-undecidable
 LIT_MARGIN = 1e-6  # |att N.(-L)| below this with specular: sf jumps from 0 to att * pw
@@ -172,6 +177,8 @@ def gpu():
     try:
         backend = GpuBackend()
     except BackendUnavailableError as exc:
+        if os.environ.get("CI", "").lower() == "true":
+            pytest.fail(f"no GL context: {exc}; CI=true requires one")
         pytest.skip(f"no GL context: {exc}")
     yield backend
     backend.close()
@@ -199,11 +206,78 @@ def test_agrees_with_numpy_on_real_meshes(
     compare(gpu, points, normals, seed, specular, cone, attenuation, softness)
 
 
+def compare_gradients(gpu, points, normals, seed, combo, m, abs_eps) -> float:
+    """Value and gradient of both backends for one random rig; the worst relative error."""
+    specular, cone, attenuation, softness = combo
+    rng = np.random.default_rng(seed)
+    problem = make_problem(points, normals, rng, specular, cone, attenuation)
+    lights = random_rig(rng, m, cone, attenuation)
+    problem.weights[undecidable(problem, lights, softness)] = 0.0
+    ref = NumpyBackend()
+    ref.set_problem(problem)
+    gpu.set_problem(problem)
+    want, want_grad = ref.data_terms_and_grad(lights, softness, abs_eps)
+    got, got_grad = gpu.data_terms_and_grad(lights, softness, abs_eps)
+    np.testing.assert_allclose(got, want, rtol=REL_TERMS, atol=0)
+    worst = 0.0
+    for field in ("position", "direction", "intensity", "cone"):
+        a, b = getattr(want_grad, field), getattr(got_grad, field)
+        assert a.shape == b.shape == ((m, 3) if field in ("position", "direction") else (m,))
+        if field == "cone" and not (cone and softness > 0):
+            assert np.all(b == 0.0)  # a hard cut has no cone derivative
+            continue
+        scale = np.abs(a).max()
+        if scale == 0.0:  # e.g. no vertex inside a single light's soft cone edge
+            assert np.all(b == 0.0)
+            continue
+        worst = max(worst, float(np.abs(a - b).max() / scale))
+    assert worst < REL_GRAD, worst
+    return worst
+
+
+@pytest.mark.gl
+@pytest.mark.parametrize("combo", COMBOS)
+@pytest.mark.parametrize("m,abs_eps", [(1, 1e-3), (4, 0.0), (7, 1e-3)])
+def test_gradient_agrees_with_numpy(gpu, geometry, combo, m, abs_eps):
+    """Several gradient passes (3 lights each) and the exact |r| (abs_eps 0) included."""
+    points, normals = geometry("pelvis_left_vhf.ply")
+    compare_gradients(gpu, points, normals, 7 * COMBOS.index(combo) + m, combo, m, abs_eps)
+
+
+@pytest.mark.gl
+def test_gradient_with_more_lights_than_one_shading_pass(gpu, geometry):
+    from crayon_vtk.backends.gpu import MAX_LIGHTS
+
+    points, normals = geometry("stanford_bunny.ply")
+    compare_gradients(gpu, points, normals, 3, (True, True, True, 0.05), MAX_LIGHTS + 4, 1e-3)
+
+
+@pytest.mark.gl
+def test_gradient_matches_finite_differences_of_the_gpu_value(gpu, geometry):
+    """The pass's gradient is the derivative of the pass's own value (not only numpy's)."""
+    points, normals = geometry("pelvis_left_vhf.ply")
+    rng = np.random.default_rng(21)
+    problem = make_problem(points, normals, rng, True, True, True)
+    lights = random_rig(rng, 2, True, True)
+    gpu.set_problem(problem)
+    _, grad = gpu.data_terms_and_grad(lights, 0.05, 1e-3)
+    h = 1e-3
+    for j, k in ((0, 0), (1, 2)):
+        shifted = [dataclasses.replace(lights, position=lights.position.copy()) for _ in "+-"]
+        shifted[0].position[j, k] += h
+        shifted[1].position[j, k] -= h
+        up, down = (gpu.data_terms_and_grad(x, 0.05, 1e-3)[0].sum() for x in shifted)
+        assert (up - down) / (2 * h) == pytest.approx(grad.position[j, k], rel=2e-2, abs=1e-6)
+
+
 @pytest.mark.gl
 def test_agrees_on_osmesa_in_a_child_process(real_mesh, tmp_path):
     path = tmp_path / "pelvis.vtp"
     real_mesh("pelvis_left_vhf.ply").save(path)
-    env = dict(os.environ, VTK_DEFAULT_OPENGL_WINDOW="vtkOSOpenGLRenderWindow")
+    root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+    path_ = os.pathsep.join(filter(None, [root, os.environ.get("PYTHONPATH")]))
+    # the checkout's crayon_vtk, not an installed copy (the script's folder is tests/)
+    env = dict(os.environ, VTK_DEFAULT_OPENGL_WINDOW="vtkOSOpenGLRenderWindow", PYTHONPATH=path_)
     proc = subprocess.run(
         [sys.executable, __file__, "--child", str(path)],
         env=env,
@@ -218,6 +292,7 @@ def test_agrees_on_osmesa_in_a_child_process(real_mesh, tmp_path):
     assert report["gl_errors"] == []
     assert len(report["cases"]) == len(COMBOS)
     assert max(c["terms_rel"] for c in report["cases"]) < REL_TERMS
+    assert report["grad_rel"] < REL_GRAD
 
 
 def _child_main(mesh_file: str) -> None:
@@ -231,7 +306,13 @@ def _child_main(mesh_file: str) -> None:
     errors = gl_error_probe(gpu.window)
     assert_probe_sees_errors(errors, gpu.window)
     cases = [compare(gpu, points, normals, k, *combo) for k, combo in enumerate(COMBOS)]
-    report = {"window": gpu.window.GetClassName(), "gl_errors": errors(), "cases": cases}
+    grads = [compare_gradients(gpu, points, normals, k, c, 4, 1e-3) for k, c in enumerate(COMBOS)]
+    report = {
+        "window": gpu.window.GetClassName(),
+        "gl_errors": errors(),
+        "cases": cases,
+        "grad_rel": max(grads),
+    }
     gpu.close()
     print(json.dumps(report))
 
@@ -365,8 +446,13 @@ def test_in_plotter_window_leaves_the_picture_unchanged(plotter, real_mesh, geom
     for _ in range(3):
         in_plotter = backend.data_terms(lights, 0.05)
         c = backend.intensities(lights)
+        value, grad = backend.data_terms_and_grad(lights, 0.05, 1e-3)
     np.testing.assert_array_equal(in_plotter, gpu.data_terms(lights, 0.05))  # same GL, same numbers
     np.testing.assert_array_equal(c, gpu.intensities(lights))
+    own_value, own_grad = gpu.data_terms_and_grad(lights, 0.05, 1e-3)
+    np.testing.assert_array_equal(value, own_value)
+    np.testing.assert_array_equal(grad.position, own_grad.position)
+    np.testing.assert_array_equal(grad.cone, own_grad.cone)
     assert errors() == []
     after = plotter.screenshot(return_img=True)
     assert before.shape == after.shape and np.array_equal(before, after)
@@ -385,8 +471,12 @@ def test_plotter_close_releases_the_backend(real_mesh, geometry):
     rng = np.random.default_rng(5)
     lights = random_rig(rng, 2, True, False)
     plotters = [pv.Plotter(off_screen=True, window_size=(64, 64)) for _ in range(2)]
-    with_hook = GpuBackend(render_window=plotters[0])  # a plotter: closed along with it
-    bare = GpuBackend(render_window=plotters[1].ren_win)  # a window: VTK frees its GL objects
+    # Neither is registered with pyvista: closing the window frees their GL objects with its
+    # context, and they refuse to evaluate afterwards.
+    with_hook = GpuBackend(render_window=plotters[0])
+    bare = GpuBackend(render_window=plotters[1].ren_win)
+    assert with_hook.window is plotters[0].ren_win
+    assert not any(c is with_hook for c in getattr(plotters[0], "_components", []))
     for b in (with_hook, bare):
         b.set_problem(make_problem(points, normals, rng, False, True, False))
         assert b.data_terms(lights)[0] > 0
@@ -397,28 +487,75 @@ def test_plotter_close_releases_the_backend(real_mesh, geometry):
     for b in (with_hook, bare):
         with pytest.raises(BackendUnavailableError):
             b.data_terms(lights)
-    bare.close()
+        b.close()  # after the window: a no-op that raises nothing
 
 
 # -- choice of backend -------------------------------------------------------------------------
-def test_make_backend_by_name(caplog):
+@pytest.fixture
+def auto_cache(tmp_path, monkeypatch):
+    """An empty "auto" cache (file and process) for one test; its file's path."""
+    monkeypatch.setenv("CRAYON_VTK_CACHE_DIR", str(tmp_path))
+    monkeypatch.setattr(backends, "_AUTO_CACHE", {})
+    return backends.cache_file()
+
+
+def test_make_backend_by_name():
     assert make_backend("numpy", 10**6).name == "numpy"
-    with caplog.at_level(logging.INFO, logger="crayon_vtk"):
-        small = make_backend("auto", GPU_CROSSOVER_VERTICES - 1)
-    assert small.name == "numpy"
-    assert "crossover" in caplog.text
     with pytest.raises(InvalidArgumentError):
         make_backend("cuda", 10)
 
 
+def _store(path, size, numpy_s, gpu_s):
+    entry = {"n": size, "numpy_s": numpy_s, "gpu_s": gpu_s}
+    entry["choice"] = "gpu" if gpu_s < numpy_s else "numpy"
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(json.dumps({backends._machine(): {str(size): entry}}))
+
+
 @pytest.mark.gl
-def test_make_backend_gpu_when_large(gpu, caplog):
+def test_auto_measures_once_per_size_class_and_logs_why(gpu, auto_cache, caplog, monkeypatch):
     with caplog.at_level(logging.INFO, logger="crayon_vtk"):
-        backend = make_backend("auto", GPU_CROSSOVER_VERTICES)
-    assert backend.name == "gpu" and "auto -> gpu" in caplog.text
-    backend.close()
+        first = make_backend("auto", 3000)
+    record = json.loads(auto_cache.read_text())[backends._machine()]["4096"]
+    assert record["numpy_s"] > 0 and record["gpu_s"] > 0
+    faster = "gpu" if record["gpu_s"] < record["numpy_s"] else "numpy"
+    assert first.name == record["choice"] == faster
+    assert f"auto -> {first.name}" in caplog.text and "measured" in caplog.text
+    first.close()
+
+    def no_measuring(*args, **kwargs):
+        raise AssertionError("measured twice")
+
+    monkeypatch.setattr(backends, "measure", no_measuring)
+    caplog.clear()
+    with caplog.at_level(logging.INFO, logger="crayon_vtk"):
+        again = make_backend("auto", 4000)  # same size class, from the process cache
+    assert again.name == first.name and "cache" in caplog.text
+    again.close()
+    backends._AUTO_CACHE.clear()  # a new process: the file answers
+    assert make_backend("auto", 2100).name == first.name
+
+
+@pytest.mark.gl
+def test_auto_follows_the_measurement_not_the_size(gpu, auto_cache, monkeypatch, caplog):
+    _store(auto_cache, 256, numpy_s=2e-3, gpu_s=1e-3)  # tiny problem, GPU measured faster
+    with caplog.at_level(logging.INFO, logger="crayon_vtk"):
+        small = make_backend("auto", 200)
+    assert small.name == "gpu" and small.has_gradient and "numpy 2 ms, gpu 1 ms" in caplog.text
+    small.close()
+
+    def no_context(*args):
+        raise AssertionError("a GL context was made for a numpy choice")
+
+    _store(auto_cache, 2**20, numpy_s=1e-3, gpu_s=2e-3)  # huge problem, numpy measured faster
+    monkeypatch.setattr(backends, "_gpu", no_context)
+    assert make_backend("auto", 10**6).name == "numpy"
+
+
+@pytest.mark.gl
+def test_make_backend_gpu_has_gradients(gpu):
     backend = make_backend("gpu", 10)
-    assert backend.name == "gpu" and not backend.has_gradient
+    assert backend.name == "gpu" and backend.has_gradient
     backend.close()
 
 
@@ -463,7 +600,7 @@ def test_the_context_belongs_to_its_thread(gpu):
 
 
 @pytest.mark.gl
-def test_old_gl_context_is_refused_with_the_reason():
+def test_old_gl_context_is_refused_with_the_reason(tmp_path):
     """Mesa reporting OpenGL 3.1: "gpu" raises naming the version, "auto" falls back."""
     code = (
         "import logging, sys\n"
@@ -476,7 +613,7 @@ def test_old_gl_context_is_refused_with_the_reason():
         "    print('REFUSED', exc)\n"
         "print('AUTO', make_backend('auto', 10**6).name)\n"
     )
-    env = dict(os.environ, MESA_GL_VERSION_OVERRIDE="3.1")
+    env = dict(os.environ, MESA_GL_VERSION_OVERRIDE="3.1", CRAYON_VTK_CACHE_DIR=str(tmp_path))
     proc = subprocess.run(
         [sys.executable, "-c", code],
         env=env,
@@ -504,7 +641,7 @@ def test_set_problem_needs_an_eye_for_specular(gpu):
         None,
         Effects(True, False, False),
     )
-    with pytest.raises(ValueError, match="eye"):
+    with pytest.raises(InvalidArgumentError, match="eye"):
         gpu.set_problem(problem)
 
 

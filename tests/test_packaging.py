@@ -98,7 +98,11 @@ def test_installed_wheel_loads_its_shaders(wheel, tmp_path):
     )
     env = dict(os.environ, PYTHONPATH=str(site))
     out = subprocess.run(
-        [sys.executable, "-c", code], cwd=tmp_path, env=env, capture_output=True, text=True,
+        [sys.executable, "-c", code],
+        cwd=tmp_path,
+        env=env,
+        capture_output=True,
+        text=True,
         check=True,
     )
     location, size = out.stdout.split()

@@ -1,12 +1,20 @@
 """Objective backends: the numpy reference and the VTK OpenGL shader pass (paper 5.1).
 
-:func:`make_backend` picks one by name; ``"auto"`` takes the GPU pass where a GL context
-can be created and the problem is large enough for it to pay off.
+:func:`make_backend` picks one by name; ``"auto"`` measures both on this machine, once per
+problem-size class, and takes the faster (:func:`auto_choice`).
 """
 
 from __future__ import annotations
 
+import json
 import logging
+import os
+import platform
+import statistics
+import time
+from pathlib import Path
+
+import numpy as np
 
 from ..errors import BackendUnavailableError, InvalidArgumentError
 from .base import ObjectiveBackend, Problem
@@ -14,32 +22,185 @@ from .numpy_backend import NumpyBackend
 
 log = logging.getLogger("crayon_vtk")
 
-#: Sample size from which "auto" prefers the GPU pass, set from
-#: ``python -m benchmarks.bench_backends`` (benchmarks/results/backends.md) on Mesa
-#: llvmpipe, 2 cores. One GPU evaluation beats numpy's from about 1k vertices, but a solve
-#: needs ~5x more of them (finite differences, where numpy has analytic gradients), and
-#: numpy's solves were faster at every measured sample size (up to ~100k). So "auto" keeps
-#: numpy except for huge problems, where numpy's (n, m, 3) float64 temporaries cost GBs.
-#: Re-measure on hardware GPUs; assign this module attribute to change the choice.
-GPU_CROSSOVER_VERTICES = 1_000_000
-
 BACKEND_NAMES = ("numpy", "gpu", "auto")
+#: Lights of the rig "auto" times: one gradient pass, like most stages of a solve.
+AUTO_LIGHTS = 3
+#: Timed value-and-gradient evaluations per backend (interleaved; medians compared).
+AUTO_REPEATS = 5
 
 __all__ = [
     "BACKEND_NAMES",
-    "GPU_CROSSOVER_VERTICES",
     "NumpyBackend",
     "ObjectiveBackend",
     "Problem",
+    "auto_choice",
     "available_backends",
     "make_backend",
+    "size_class",
 ]
+
+#: size class -> measurement dict (see :func:`auto_choice`), for this process.
+_AUTO_CACHE: dict[int, dict] = {}
 
 
 def _gpu(render_window=None) -> ObjectiveBackend:
     from .gpu import GpuBackend  # imports VTK's rendering modules only when asked for
 
     return GpuBackend(render_window=render_window)
+
+
+def size_class(n: int) -> int:
+    """The power of two ``>= n`` (at least 256): problems "auto" measures as one size.
+
+    Examples
+    --------
+    >>> [size_class(n) for n in (1, 256, 257, 40000)]
+    [256, 256, 512, 65536]
+    """
+    size = 256
+    while size < n:
+        size *= 2
+    return size
+
+
+def cache_file() -> Path:
+    """Where "auto" keeps its measurements between processes.
+
+    ``$CRAYON_VTK_CACHE_DIR/auto_backend.json``, else ``$XDG_CACHE_HOME`` or ``~/.cache``
+    under ``crayon_vtk/``. Delete it to measure again (e.g. after a driver change).
+    """
+    base = os.environ.get("CRAYON_VTK_CACHE_DIR")
+    if base is None:
+        xdg = os.environ.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
+        base = str(Path(xdg) / "crayon_vtk")
+    return Path(base) / "auto_backend.json"
+
+
+def _machine() -> str:
+    return f"{platform.node()}|{platform.machine()}|{os.cpu_count()} cpus"
+
+
+def _read_cache() -> dict:
+    try:
+        return json.loads(cache_file().read_text())
+    except (OSError, ValueError):
+        return {}
+
+
+def _write_cache(entries: dict) -> None:
+    path = cache_file()
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_text(json.dumps(entries, indent=1, sort_keys=True))
+    except OSError as exc:  # a read-only home only costs a new measurement next process
+        log.info("backend auto: could not store the measurement in %s (%s)", path, exc)
+
+
+def _timing_problem(n: int) -> tuple[Problem, object]:
+    """``n`` vertices on a sphere with specular and cones, and a rig of AUTO_LIGHTS spots."""
+    from ..material import Material
+    from ..shading import Effects, LightArrays
+
+    rng = np.random.default_rng(0)
+    k = np.arange(n) + 0.5
+    z = 1.0 - 2.0 * k / n
+    phi = np.pi * (1.0 + 5.0**0.5) * k
+    normals = np.c_[np.sqrt(1 - z * z) * np.cos(phi), np.sqrt(1 - z * z) * np.sin(phi), z]
+    groups = (rng.uniform(size=n) >= 0.2).astype(int)
+    problem = Problem(
+        0.5 * normals,
+        normals,
+        rng.uniform(size=n),
+        np.full(n, 1.0 / n),
+        groups,
+        Material(ambient=0.1, diffuse=0.7, specular=0.3, specular_power=15.0),
+        np.array([1.2, 1.0, 0.9]),
+        Effects(specular=True, cone=True, attenuation=False),
+    )
+    m = AUTO_LIGHTS
+    pos = rng.normal(size=(m, 3))
+    pos /= np.linalg.norm(pos, axis=1, keepdims=True)
+    lights = LightArrays(
+        pos,
+        -pos,
+        np.full(m, 0.5),
+        np.radians(np.full(m, 30.0)),
+        np.ones(m),
+        np.tile([1.0, 0.0, 0.0], (m, 1)),
+        np.ones(m, bool),
+    )
+    return problem, lights
+
+
+def measure(n: int, gpu: ObjectiveBackend, repeats: int = AUTO_REPEATS) -> dict:
+    """Median seconds of one value-and-gradient evaluation at ``n`` vertices on each backend.
+
+    The two backends are timed alternately, so a load change on a shared machine affects
+    both. ``gpu`` keeps the timing problem set afterwards (the solver sets its own).
+
+    Returns
+    -------
+    dict with ``n``, ``numpy_s``, ``gpu_s`` (float seconds) and ``choice`` (the faster).
+    """
+    problem, lights = _timing_problem(n)
+    ref = NumpyBackend()
+    ref.set_problem(problem)
+    gpu.set_problem(problem)
+    gpu.data_terms_and_grad(lights, 0.05, 1e-3)  # compile the passes outside the timing
+    times = {"numpy": [], "gpu": []}
+    for _ in range(repeats):
+        for name, backend in (("numpy", ref), ("gpu", gpu)):
+            t = time.perf_counter()
+            backend.data_terms_and_grad(lights, 0.05, 1e-3)
+            times[name].append(time.perf_counter() - t)
+    numpy_s, gpu_s = (statistics.median(times[k]) for k in ("numpy", "gpu"))
+    gpu.evaluations = 0
+    return {
+        "n": n,
+        "numpy_s": numpy_s,
+        "gpu_s": gpu_s,
+        "choice": "gpu" if gpu_s < numpy_s else "numpy",
+    }
+
+
+def auto_choice(n_vertices: int, render_window=None) -> tuple[str, dict, ObjectiveBackend | None]:
+    """What ``make_backend("auto", n_vertices)`` picks, and why.
+
+    Both backends are timed (:func:`measure`) once per :func:`size_class` on this machine;
+    the result is kept for the process and in :func:`cache_file` for later processes.
+
+    Returns
+    -------
+    choice : {"numpy", "gpu"}
+    record : dict
+        The measurement (``numpy_s``, ``gpu_s``, ``choice``, ``source``: ``"measured"``,
+        ``"cache"`` or ``"unavailable"`` with ``reason``).
+    gpu : GpuBackend or None
+        The GPU backend made on the way (the caller closes or keeps it).
+    """
+    size = size_class(n_vertices)
+    record = _AUTO_CACHE.get(size)
+    if record is None:
+        record = _read_cache().get(_machine(), {}).get(str(size))
+        if record is not None:
+            record = dict(record, source="cache")
+    gpu = None
+    if record is None or record["choice"] == "gpu":
+        try:
+            gpu = _gpu(render_window)
+        except BackendUnavailableError as exc:
+            record = {"source": "unavailable", "reason": str(exc), "choice": "numpy"}
+            _AUTO_CACHE[size] = record  # no context now: none later in this process either
+            return "numpy", record, None
+    if record is None:
+        record = dict(measure(size, gpu), source="measured")
+        entries = _read_cache()
+        entries.setdefault(_machine(), {})[str(size)] = {
+            k: v for k, v in record.items() if k != "source"
+        }
+        _write_cache(entries)
+    _AUTO_CACHE[size] = dict(record, source="cache")
+    return record["choice"], record, gpu
 
 
 def make_backend(name: str, n_vertices: int, render_window=None) -> ObjectiveBackend:
@@ -49,8 +210,9 @@ def make_backend(name: str, n_vertices: int, render_window=None) -> ObjectiveBac
     ----------
     name : {"numpy", "gpu", "auto"}
         ``"numpy"``: :class:`NumpyBackend`. ``"gpu"``: :class:`~crayon_vtk.backends.gpu.GpuBackend`
-        or :class:`BackendUnavailableError`. ``"auto"``: the GPU backend where a context can
-        be created and ``n_vertices >= GPU_CROSSOVER_VERTICES``, else numpy; the reason is
+        or :class:`BackendUnavailableError`. ``"auto"``: whichever evaluated value and
+        gradient faster when both were timed here at this problem size
+        (:func:`auto_choice`); numpy where no GL context can be created. The reason is
         logged on the ``crayon_vtk`` logger.
     n_vertices : int
         Size of the problem the backend will hold.
@@ -64,7 +226,7 @@ def make_backend(name: str, n_vertices: int, render_window=None) -> ObjectiveBac
     Examples
     --------
     >>> from crayon_vtk.backends import make_backend
-    >>> make_backend("auto", 100).name
+    >>> make_backend("numpy", 100).name
     'numpy'
     """
     if name not in BACKEND_NAMES:
@@ -73,24 +235,25 @@ def make_backend(name: str, n_vertices: int, render_window=None) -> ObjectiveBac
         return NumpyBackend()
     if name == "gpu":
         return _gpu(render_window)
-    if n_vertices < GPU_CROSSOVER_VERTICES:  # read at call time: assignable
-        log.info(
-            "backend auto -> numpy: %d sample vertices < GPU crossover %d",
-            n_vertices,
-            GPU_CROSSOVER_VERTICES,
-        )
-        return NumpyBackend()
-    try:
-        backend = _gpu(render_window)
-    except BackendUnavailableError as exc:
-        log.info("backend auto -> numpy: GPU backend unavailable (%s)", exc)
+    choice, record, gpu = auto_choice(n_vertices, render_window)
+    if record["source"] == "unavailable":
+        log.info("backend auto -> numpy: GPU backend unavailable (%s)", record["reason"])
         return NumpyBackend()
     log.info(
-        "backend auto -> gpu: %d sample vertices >= GPU crossover %d",
+        "backend auto -> %s: %d sample vertices (size class %d), value+gradient %s: "
+        "numpy %.3g ms, gpu %.3g ms",
+        choice,
         n_vertices,
-        GPU_CROSSOVER_VERTICES,
+        size_class(n_vertices),
+        record["source"],
+        1e3 * record["numpy_s"],
+        1e3 * record["gpu_s"],
     )
-    return backend
+    if choice == "gpu":
+        return gpu
+    if gpu is not None:
+        gpu.close()
+    return NumpyBackend()
 
 
 def available_backends() -> list[str]:

@@ -42,6 +42,9 @@ MAX_LIGHTS = 16
 #: for the value, is 7 of the 8 draw buffers OpenGL 3.2 guarantees.
 GRAD_LIGHTS = 3
 GRAD_TARGETS = 1 + 2 * GRAD_LIGHTS
+#: The gradient pyramid stops at this side and the host sums its texels in float64: fewer
+#: passes over seven targets, and the last levels of the sum in double precision.
+GRAD_READBACK_SIDE = 16
 #: Oldest OpenGL with GLSL 1.50, texelFetch, float render targets and 8 draw buffers.
 MIN_GL_VERSION = (3, 2)
 
@@ -454,12 +457,20 @@ class GpuBackend(ObjectiveBackend):
                 self._buffers.grad_levels = self._create_pyramid(self._buffers.side, GRAD_TARGETS)
                 self._clear_targets()
             self._shade(lights, softness, intensity=True)
+            levels = self._buffers.grad_levels
+            top = next(t for t in levels if t.side <= GRAD_READBACK_SIDE)
+            levels = levels[: levels.index(top) + 1]
+            texels = top.side * top.side
             for k, start in enumerate(range(0, max(m, 1), GRAD_LIGHTS)):
                 stop = min(start + GRAD_LIGHTS, m)
                 self._grad_pass(lights, start, stop, softness, abs_eps)
-                self._reduce(self._buffers.grad_levels)
-                top = self._buffers.grad_levels[-1]
-                out = np.array([self._download(tex, 1, 4) for tex in top.textures], dtype=float)
+                self._reduce(levels)
+                out = np.array(
+                    [
+                        self._download(tex, texels, 4).reshape(texels, 4).sum(axis=0, dtype=float)
+                        for tex in top.textures
+                    ]
+                )
                 if k == 0:
                     sums = out[0, :2]
                 for j in range(stop - start):
@@ -676,4 +687,3 @@ class _BoundContext:
         self.state.Pop()
         b.window.PopContext()
         return False
-
