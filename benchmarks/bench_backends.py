@@ -1,9 +1,11 @@
 """Seconds per objective evaluation, GPU shader pass vs numpy, and full solves per backend.
 
-Run: ``python -m benchmarks.bench_backends [--repeats N] [--sizes ...] [--no-solve]``.
-Writes ``benchmarks/results/backends.md`` and prints it. Everything is measured in one run
-on the same machine: synthetic vertices on a sphere (Fibonacci lattice), 6 spotlights with
-specular and cones (VTK's default lights have no attenuation), 20% hit vertices.
+Run: ``python -m benchmarks.bench_backends [--repeats N] [--sizes ...] [--no-solve]
+[--seeds N] [--terrain-repeats N]``. Writes ``benchmarks/results/backends.md`` and prints
+it. Everything is measured in one run on the same machine, the two backends alternately:
+synthetic vertices on a sphere (Fibonacci lattice), 6 spotlights with specular and cones
+(VTK's default lights have no attenuation), 20% hit vertices; then full solves, the
+accuracy harness's scenarios on both backends, and ``n_other=40000`` on the 304k terrain.
 """
 
 from __future__ import annotations
@@ -97,8 +99,12 @@ def time_evaluations(gpu, n: int, repeats: int, with_grad: bool = True) -> dict:
         "numpy": median_seconds(lambda: ref.data_terms(lights), repeats),
     }
     if with_grad:
+        gpu.data_terms_and_grad(lights, 0.05, 1e-3)
         row["numpy_grad"] = median_seconds(
-            lambda: ref.data_terms_and_grad(lights, 0.0, 0.0), repeats
+            lambda: ref.data_terms_and_grad(lights, 0.05, 1e-3), repeats
+        )
+        row["gpu_grad"] = median_seconds(
+            lambda: gpu.data_terms_and_grad(lights, 0.05, 1e-3), 3 * repeats
         )
     want, got = ref.data_terms(lights), gpu.data_terms(lights)
     row["rel_diff"] = float(np.max(np.abs(got / want - 1.0)))
@@ -199,6 +205,98 @@ def solve_crossover(pairs: list[tuple[dict, dict]]) -> int | None:
     return crossover(rows)
 
 
+# -- accuracy harness and terrain -----------------------------------------------------------
+#: Meshes of the accuracy harness's scaling table (benchmarks/accuracy_time.py), 5k-304k tris.
+HARNESS_MESHES = [
+    "sacrum_5k",
+    "sacrum_vhf.ply",
+    "pelvis_left_vhf.ply",
+    "stanford_bunny.ply",
+    "stanford_armadillo.ply",
+    "mount_st_helens_dem.ply",
+]
+TERRAIN = "mount_st_helens_dem.ply"
+TERRAIN_N_OTHER = 40000
+
+
+class Float32InputNumpy(NumpyBackend):
+    """numpy in float64 on light parameters rounded to float32, as the GPU pass receives them.
+
+    A control: how far a solve moves when only float32 rounding of its inputs changes,
+    with every other step identical to the numpy solve.
+    """
+
+    def _shade(self, lights, softness, weights=None):
+        import dataclasses
+
+        def r32(a):
+            return np.asarray(a, dtype=np.float32).astype(float)
+
+        rounded = dataclasses.replace(
+            lights, position=r32(lights.position), direction=r32(lights.direction)
+        )
+        return super()._shade(rounded, softness, weights)
+
+
+def solve_case(case, backend: str) -> dict:
+    """Solve one harness case; f, seconds, evaluations and the clamped lighting after."""
+    if backend == "numpy-f32in":
+        d = case.designer("numpy")
+        d._backend_obj, d._backend_size = Float32InputNumpy(), 10**12  # the control backend
+    else:
+        d = case.designer(backend)
+    try:
+        res = d.solve()
+        c = np.clip(d.intensities(), 0.0, 1.0)
+    finally:
+        d.close()
+    return {"f": res.objective, "seconds": res.seconds, "evals": res.evaluations, "c": c}
+
+
+def harness_rows(seeds: int) -> list[dict]:
+    """Every harness case (HARNESS_MESHES x seeds) on numpy, the GPU and the control."""
+    from . import harness
+
+    rows = []
+    for mesh in HARNESS_MESHES:
+        for case in harness.cases(mesh, range(seeds)):
+            r = {b: solve_case(case, b) for b in ("numpy", "gpu", "numpy-f32in")}
+            ref = r["numpy"]
+            row = {"case": case.scenario.label, "numpy": ref}
+            for b in ("gpu", "numpy-f32in"):
+                row[b] = dict(
+                    r[b],
+                    rel=r[b]["f"] / ref["f"] - 1.0,
+                    dc=float(np.mean(np.abs(r[b]["c"] - ref["c"]))),
+                )
+            rows.append(row)
+            print(
+                f"{row['case']}: numpy f={ref['f']:.5f} {ref['seconds']:.2f}s; gpu "
+                f"{row['gpu']['rel']:+.1%} dc {row['gpu']['dc']:.3f} "
+                f"{row['gpu']['seconds']:.2f}s; f32-input numpy {row['numpy-f32in']['rel']:+.1%}",
+                flush=True,
+            )
+    return rows
+
+
+def terrain_runs(repeats: int) -> list[dict]:
+    """``solve(n_other=40000)`` on the 304k terrain, numpy and GPU alternately."""
+    import crayon_vtk as cv
+
+    from .harness import read_mesh
+
+    prepared = cv.PreparedMesh(read_mesh(TERRAIN))
+    runs = []
+    for _ in range(repeats):
+        pair = {
+            b: full_solve_seconds(prepared, b, repeats=1, n_other=TERRAIN_N_OTHER)
+            for b in ("numpy", "gpu")
+        }
+        runs.append(pair)
+        print(f"terrain: numpy {_solve_cell(pair['numpy'])}; gpu {_solve_cell(pair['gpu'])}")
+    return runs
+
+
 # -- report -------------------------------------------------------------------------------------
 SWEEP_MESH = 200_000
 SWEEP_N_OTHER = [2000, 8000, 32000, 100000]
@@ -216,51 +314,80 @@ def _solve_cell(r):
 
 def _eval_table(rows, solves) -> list[str]:
     lines = [
-        "| vertices | GPU ms/eval | numpy ms/eval | numpy / GPU | numpy value+grad ms | GPU vs "
-        "numpy rel. diff |"
-        " full solve numpy | full solve GPU |",
-        "|---:|---:|---:|---:|---:|---:|---|---|",
+        "| vertices | GPU value ms | numpy value ms | GPU value+grad ms | numpy value+grad ms |"
+        " numpy / GPU (value+grad) | GPU vs numpy rel. diff | full solve numpy | "
+        "full solve GPU |",
+        "|---:|---:|---:|---:|---:|---:|---:|---|---|",
     ]
     for row in rows:
         sn, sg = solves.get(row["n"], (None, None))
         sample = next((r["sample"] for r in (sn, sg) if r and r.get("sample")), None)
         vert = f"{row['n']:,}" + (f" (solve sample {sample:,})" if sample else "")
         lines.append(
-            f"| {vert} | {_ms(row['gpu'])} | {_ms(row['numpy'])} | "
-            f"{row['numpy'] / row['gpu']:.1f}x | "
-            f"{_ms(row.get('numpy_grad'))} | {row['rel_diff']:.1e} | {_solve_cell(sn)} | "
-            f"{_solve_cell(sg)} |"
+            f"| {vert} | {_ms(row['gpu'])} | {_ms(row['numpy'])} | {_ms(row.get('gpu_grad'))} | "
+            f"{_ms(row.get('numpy_grad'))} | {row['numpy_grad'] / row['gpu_grad']:.1f}x | "
+            f"{row['rel_diff']:.1e} | {_solve_cell(sn)} | {_solve_cell(sg)} |"
         )
     return lines
 
 
 def _sweep_table(sweep) -> list[str]:
     lines = [
-        "| solve sample (hits + V_other) | numpy solve | GPU solve | GPU same f (within 10%) |",
-        "|---:|---|---|---|",
+        "| solve sample (hits + V_other) | numpy solve | GPU solve | GPU time / numpy | "
+        "GPU f / numpy f |",
+        "|---:|---|---|---:|---:|",
     ]
     for ref, gpu in sweep:
         if ref and gpu:
             lines.append(
                 f"| {ref['sample']:,} | {_solve_cell(ref)} | {_solve_cell(gpu)} | "
-                f"{'yes' if same_quality(gpu, ref) else 'no'} |"
+                f"{gpu['seconds'] / ref['seconds']:.2f} | {gpu['f'] / ref['f']:.3f} |"
             )
     return lines
 
 
-def report(rows, small_rows, solves, sweep, device: str) -> str:
-    from crayon_vtk.backends import GPU_CROSSOVER_VERTICES
+def _harness_table(rows) -> list[str]:
+    lines = [
+        "| scenario | numpy f | numpy s | GPU f | GPU s | GPU f vs numpy | GPU mean abs dc | "
+        "f32-input numpy f vs numpy | its mean abs dc |",
+        "|---|---:|---:|---:|---:|---:|---:|---:|---:|",
+    ]
+    for r in rows:
+        g, c = r["gpu"], r["numpy-f32in"]
+        lines.append(
+            f"| {r['case']} | {r['numpy']['f']:.5f} | {r['numpy']['seconds']:.2f} | "
+            f"{g['f']:.5f} | {g['seconds']:.2f} | {g['rel']:+.1%} | {g['dc']:.3f} | "
+            f"{c['rel']:+.1%} | {c['dc']:.3f} |"
+        )
+    return lines
 
+
+def _summary(rows, key) -> str:
+    rel = [r[key]["rel"] for r in rows]
+    dc = [r[key]["dc"] for r in rows]
+    within = sum(x <= 0.02 for x in rel)
+    same = sum(x < 0.02 for x in dc)
+    return (
+        f"f vs numpy median {statistics.median(rel):+.1%}, worst {max(rel):+.1%}, best "
+        f"{min(rel):+.1%}; within +2%: {within}/{len(rel)}; mean abs dc median "
+        f"{statistics.median(dc):.3f}, worst {max(dc):.3f}, below 0.02: {same}/{len(dc)}"
+    )
+
+
+def report(rows, small_rows, solves, sweep, device, harness=(), terrain=(), auto=()) -> str:
     x_eval = crossover(small_rows + rows)
+    grad_rows = [dict(r, gpu=r["gpu_grad"], numpy=r["numpy_grad"]) for r in small_rows + rows]
+    x_grad = crossover(grad_rows)
     x_solve = solve_crossover(list(solves.values()) + sweep)
     lines = (
         [
             "# Objective backends: GPU shader pass vs numpy",
             "",
-            f"Machine: {platform.machine()}, {os.cpu_count()} cores (load average at the end "
-            f"{os.getloadavg()[0]:.1f}: other jobs share the CPU); GL: {device}. {N_LIGHTS} "
-            "spotlights (specular + cones), "
-            "synthetic sphere vertices (20% hit), medians over repeats, all in one run "
+            f"Machine: {platform.machine()}, {os.cpu_count()} cores shared with other jobs "
+            f"(load average at the end {os.getloadavg()[0]:.1f}); GL: {device} (Mesa "
+            "llvmpipe: no hardware GPU was available). Both backends use analytic gradients. "
+            f"{N_LIGHTS} spotlights (specular + cones), synthetic sphere vertices (20% hit), "
+            "medians over repeats, backends alternated, all in one run "
             "(`python -m benchmarks.bench_backends`).",
             "",
             "## Seconds per objective evaluation",
@@ -269,18 +396,20 @@ def report(rows, small_rows, solves, sweep, device: str) -> str:
         + _eval_table(rows, solves)
         + [
             "",
-            "Full solve: `LightDesigner(sphere, backend=...).solve()` after one bright stroke (a "
-            "6%-of-diagonal patch); "
-            "the problem the backend sees is the hit vertices plus the V_other sample, not the "
-            "whole mesh.",
+            "Value+grad at softness 0.05, abs_eps 1e-3 (the solver's first stage). Full "
+            "solve: `LightDesigner(sphere, backend=...).solve()` after one bright stroke (a "
+            "6%-of-diagonal patch); the problem the backend sees is the hit vertices plus the "
+            "V_other sample, not the whole mesh.",
             "",
             "## Crossover sweep, per evaluation",
             "",
-            "| vertices | GPU ms/eval | numpy ms/eval | numpy value+grad ms |",
-            "|---:|---:|---:|---:|",
+            "| vertices | GPU value ms | numpy value ms | GPU value+grad ms | "
+            "numpy value+grad ms |",
+            "|---:|---:|---:|---:|---:|",
         ]
         + [
-            f"| {r['n']:,} | {_ms(r['gpu'])} | {_ms(r['numpy'])} | {_ms(r.get('numpy_grad'))} |"
+            f"| {r['n']:,} | {_ms(r['gpu'])} | {_ms(r['numpy'])} | {_ms(r.get('gpu_grad'))} | "
+            f"{_ms(r.get('numpy_grad'))} |"
             for r in small_rows
         ]
     )
@@ -291,22 +420,75 @@ def report(rows, small_rows, solves, sweep, device: str) -> str:
             "",
         ]
         lines += _sweep_table(sweep)
+    if terrain:
+        t_n = [r["numpy"]["seconds"] for r in terrain]
+        t_g = [r["gpu"]["seconds"] for r in terrain]
+        ratios = [g / n for g, n in zip(t_g, t_n)]
+        f_rel = [r["gpu"]["f"] / r["numpy"]["f"] - 1.0 for r in terrain]
+        lines += [
+            "",
+            f"## Terrain: `solve(n_other={TERRAIN_N_OTHER})` on {TERRAIN} (304k triangles)",
+            "",
+            "| run | numpy solve | GPU solve | GPU time / numpy | GPU f vs numpy |",
+            "|---:|---|---|---:|---:|",
+        ]
+        lines += [
+            f"| {k + 1} | {_solve_cell(r['numpy'])} | {_solve_cell(r['gpu'])} | "
+            f"{ratio:.2f} | {rel:+.1%} |"
+            for k, (r, ratio, rel) in enumerate(zip(terrain, ratios, f_rel))
+        ]
+        lines += [
+            "",
+            f"Median: numpy {statistics.median(t_n):.2f} s, GPU {statistics.median(t_g):.2f} s, "
+            f"time ratio {statistics.median(ratios):.2f} (each run's pair measured back to "
+            "back).",
+        ]
+    if harness:
+        lines += [
+            "",
+            f"## Accuracy harness scenarios ({len(harness)} cases: "
+            f"{', '.join(HARNESS_MESHES)}; seeds as `benchmarks.harness.cases`)",
+            "",
+            "`dc` = |clip(c_gpu) - clip(c_numpy)| averaged over the mesh after the solve. The "
+            "control solves with numpy in float64 on the light parameters rounded to float32 "
+            "(what the shader receives), everything else identical: it shows how far float32 "
+            "rounding alone moves this solver's result.",
+            "",
+        ]
+        lines += _harness_table(harness)
+        lines += [
+            "",
+            f"- GPU: {_summary(harness, 'gpu')}",
+            f"- float32-input numpy control: {_summary(harness, 'numpy-f32in')}",
+        ]
     lines += [
         "",
-        "## Crossovers",
+        "## Crossovers and `auto`",
         "",
-        f"- per evaluation: the GPU pass is faster from {x_eval:,} vertices on"
+        f"- per evaluation (value only): the GPU pass is faster from {x_eval:,} vertices on"
         if x_eval
-        else "- per evaluation: the GPU pass was never faster at every larger measured size",
-        f"- full solve at equal quality: the GPU backend is faster from a {x_solve:,}-vertex "
+        else "- per evaluation (value only): the GPU pass was never faster at every larger size",
+        f"- per evaluation (value+grad, what the solver calls): GPU faster from {x_grad:,} "
+        "vertices on"
+        if x_grad
+        else "- per evaluation (value+grad): GPU not faster at every larger measured size",
+        f"- full solve at equal quality (within 10%): GPU faster from a {x_solve:,}-vertex "
         "sample on"
         if x_solve
-        else "- full solve at equal quality: the GPU backend was not faster at any measured "
-        "sample size "
-        "(the solver uses analytic gradients with numpy and finite differences with the GPU pass)",
-        f'- `make_backend("auto", n)` picks the GPU from n >= {GPU_CROSSOVER_VERTICES:,} '
-        "(`crayon_vtk.backends.GPU_CROSSOVER_VERTICES`)",
+        else "- full solve at equal quality: GPU not faster at every larger measured sample",
     ]
+    if auto:
+        lines += [
+            '- `make_backend("auto", n)` times value+grad of both once per size class '
+            "(`crayon_vtk.backends.measure`) and takes the faster; here:",
+            "",
+            "| size class | numpy value+grad ms | GPU value+grad ms | auto picks |",
+            "|---:|---:|---:|---|",
+        ]
+        lines += [
+            f"| {a['n']:,} | {_ms(a['numpy_s'])} | {_ms(a['gpu_s'])} | {a['choice']} |"
+            for a in auto
+        ]
     return "\n".join(lines) + "\n"
 
 
@@ -314,10 +496,13 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--repeats", type=int, default=5)
     ap.add_argument("--sizes", type=int, nargs="*", default=SIZES)
-    ap.add_argument("--no-solve", action="store_true", help="skip the full-solve columns")
+    ap.add_argument("--no-solve", action="store_true", help="skip every solve")
+    ap.add_argument("--seeds", type=int, default=3, help="harness seeds per mesh (0: skip)")
+    ap.add_argument("--terrain-repeats", type=int, default=3, help="0: skip the terrain")
     args = ap.parse_args(argv)
 
     import crayon_vtk as cv
+    from crayon_vtk.backends import measure, size_class
     from crayon_vtk.backends.gpu import GpuBackend, gl_version
 
     gpu = GpuBackend()
@@ -326,9 +511,14 @@ def main(argv=None) -> int:
     rows = []
     for n in args.sizes:
         rows.append(time_evaluations(gpu, n, args.repeats))
-        print(f"{n}: gpu {_ms(rows[-1]['gpu'])} ms, numpy {_ms(rows[-1]['numpy'])} ms", flush=True)
+        print(
+            f"{n}: gpu {_ms(rows[-1]['gpu_grad'])} ms, numpy {_ms(rows[-1]['numpy_grad'])} ms "
+            "(value+grad)",
+            flush=True,
+        )
+    auto = [measure(size_class(n), gpu) for n in CROSSOVER_SIZES + list(args.sizes)]
     gpu.close()
-    solves, sweep = {}, []
+    solves, sweep, harness, terrain = {}, [], [], []
     if not args.no_solve:
         for n in args.sizes:
             prepared = cv.PreparedMesh(sphere_mesh(n))
@@ -349,7 +539,11 @@ def main(argv=None) -> int:
                         f"{_solve_cell(pair[1])}",
                         flush=True,
                     )
-    text = report(rows, small_rows, solves, sweep, device)
+        if args.terrain_repeats:
+            terrain = terrain_runs(args.terrain_repeats)
+        if args.seeds:
+            harness = harness_rows(args.seeds)
+    text = report(rows, small_rows, solves, sweep, device, harness, terrain, auto)
     RESULTS.parent.mkdir(parents=True, exist_ok=True)
     RESULTS.write_text(text)
     print(text)

@@ -1,5 +1,7 @@
 """A whole solve on the GPU pass lands where the numpy solve does."""
 
+import os
+
 import numpy as np
 import pytest
 
@@ -23,13 +25,17 @@ def test_gpu_solve_matches_numpy_solve(real_mesh):
         try:
             res = d.solve()
         except BackendUnavailableError as exc:  # pragma: no cover - no GL at all
+            if os.environ.get("CI", "").lower() == "true":
+                pytest.fail(f"no GL context: {exc}; CI=true requires one")
             pytest.skip(f"no GL context: {exc}")
         assert res.backend == backend
         results[backend] = (res, d.intensities(), d.lights)
         d.close()
     (rn, cn, ln), (rg, cg, lg) = results["numpy"], results["gpu"]
     assert rg.success and rn.success
-    assert abs(rg.objective - rn.objective) < 0.1 * rn.objective + 1e-3
+    # analytic gradients on both: the same number of evaluations to within a few line searches
+    assert abs(rg.evaluations - rn.evaluations) <= 0.25 * rn.evaluations
+    assert rg.objective <= 1.02 * rn.objective
     assert len(lg) == len(ln)
     # Same lights to tolerance: positions within 2% of the diagonal. Direction, cone and
     # intensity of a new light trade off along a flat valley of f (seen: 15 degrees of aim

@@ -25,8 +25,11 @@ log = logging.getLogger("crayon_vtk")
 BACKEND_NAMES = ("numpy", "gpu", "auto")
 #: Lights of the rig "auto" times: one gradient pass, like most stages of a solve.
 AUTO_LIGHTS = 3
-#: Timed value-and-gradient evaluations per backend (interleaved; medians compared).
+#: Timed value-and-gradient evaluations per backend (interleaved; medians compared): at
+#: least AUTO_REPEATS, more for small problems until AUTO_BUDGET_S seconds are spent.
 AUTO_REPEATS = 5
+AUTO_BUDGET_S = 0.5
+_AUTO_MAX_REPEATS = 41
 
 __all__ = [
     "BACKEND_NAMES",
@@ -136,7 +139,8 @@ def measure(n: int, gpu: ObjectiveBackend, repeats: int = AUTO_REPEATS) -> dict:
     """Median seconds of one value-and-gradient evaluation at ``n`` vertices on each backend.
 
     The two backends are timed alternately, so a load change on a shared machine affects
-    both. ``gpu`` keeps the timing problem set afterwards (the solver sets its own).
+    both; ``repeats`` at least, more while under :data:`AUTO_BUDGET_S` seconds. ``gpu``
+    keeps the timing problem set afterwards (the solver sets its own).
 
     Returns
     -------
@@ -148,7 +152,10 @@ def measure(n: int, gpu: ObjectiveBackend, repeats: int = AUTO_REPEATS) -> dict:
     gpu.set_problem(problem)
     gpu.data_terms_and_grad(lights, 0.05, 1e-3)  # compile the passes outside the timing
     times = {"numpy": [], "gpu": []}
-    for _ in range(repeats):
+    start = time.perf_counter()
+    while len(times["gpu"]) < repeats or (
+        time.perf_counter() - start < AUTO_BUDGET_S and len(times["gpu"]) < _AUTO_MAX_REPEATS
+    ):
         for name, backend in (("numpy", ref), ("gpu", gpu)):
             t = time.perf_counter()
             backend.data_terms_and_grad(lights, 0.05, 1e-3)
