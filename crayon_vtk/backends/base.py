@@ -71,6 +71,22 @@ class ObjectiveBackend:
         """(2,) float: weighted |seen(c, t) - t| summed over hit and other vertices."""
         raise NotImplementedError
 
+    def data_terms_and_grad(self, lights: LightArrays, softness: float, abs_eps: float):
+        """Smoothed data terms and their analytic gradient (only where ``has_gradient``).
+
+        ``|r|`` becomes ``sqrt(r^2 + abs_eps^2) - abs_eps`` (``abs_eps = 0``: exact, with
+        sign(r) as the subgradient); ``r = seen(c, t) - t`` and no derivative flows through
+        a clamped c (c >= 1 against t = 1).
+
+        Returns
+        -------
+        sums : (2,) float
+            The smoothed sums over hit (group 0) and other (group 1) vertices.
+        grad : LightGradient
+            Of ``sums.sum()``: position, direction (m, 3); intensity, cone (m,).
+        """
+        raise NotImplementedError
+
     def intensities(self, lights: LightArrays, softness: float = 0.0) -> np.ndarray:
         """(n,) float unclamped intensities of the problem's vertices (agreement checks)."""
         raise NotImplementedError

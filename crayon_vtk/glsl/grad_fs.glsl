@@ -4,7 +4,8 @@
 
 // Value and gradient of the smoothed data terms, one texel per vertex, for lights
 // [0, u_m) of a chunk of at most GRAD_LIGHTS (3): crayon_vtk.shading.shade(weights=...) per
-// vertex, as numpy_backend.NumpyBackend.data_terms_and_grad. Seven RGBA render targets:
+// vertex, as numpy_backend.NumpyBackend.data_terms_and_grad. GRAD_LIGHTS must be 3: seven
+// RGBA render targets,
 //   0: w v(c) in R (group 0, hit) or G (group 1, V_other), v = sqrt(r^2 + eps^2) - eps
 //   1 + 2j: dF/dp_j (xyz), dF/dI_j (w)        2 + 2j: dF/da_j (xyz), dF/dpsi_j (w)
 // with F = sum_i w_i v(c_i). c comes from the shading pass (u_c), which has seen all lights.
@@ -33,20 +34,95 @@ uniform float u_power;
 uniform float u_softness;
 uniform float u_eps;               // smoothing of |r|; 0 = exact |r| with sign(r)
 
+// d(F)/d(light j) of one vertex with dF/dc = k: (dF/dp, dF/dI) in a, (dF/da, dF/dpsi) in b.
+// Called with constant j (no dynamically indexed arrays in the fragment program).
+void light_grad(int j, vec3 x, vec3 n, vec3 vr, float k, out vec4 a, out vec4 b)
+{
+  a = vec4(0.0);
+  b = vec4(0.0);
+  if (j >= u_m || k == 0.0)
+  {
+    return;
+  }
+  vec3 dx = x - u_pos[j];
+  float d = max(length(dx), 1e-12);
+  vec3 l = dx / d;
+  float ndl = -dot(n, l);
+  float h = 1.0;
+  float dh_dd = 0.0;
+#ifdef ATTENUATION
+  float q = u_att[j].x + u_att[j].y * d + u_att[j].z * d * d;
+  h = 1.0 / q;
+  dh_dd = -(u_att[j].y + 2.0 * u_att[j].z * d) * h * h;
+#endif
+  float cd = 0.0;
+  float s = 1.0;
+  float ds_dcd = 0.0;
+  float ds_dpsi = 0.0;
+#ifdef CONE
+  cd = dot(l, u_dir[j]);
+  if (u_spot[j] != 0.0)
+  {
+    float e = u_exp[j];
+    float cdp = max(cd, 0.0);
+    float pe = e == 0.0 ? 1.0 : (cdp > 0.0 ? pow(cdp, e) : 0.0);
+    float dpe = (cdp > 0.0 && e != 0.0) ? e * pow(cdp, e - 1.0) : 0.0;
+    float gate;
+    if (u_softness > 0.0)
+    {
+      float u = clamp((cd - u_cos[j]) / u_softness + 0.5, 0.0, 1.0);
+      gate = u * u * (3.0 - 2.0 * u);
+      float dgate = 6.0 * u * (1.0 - u) / u_softness;
+      ds_dcd = gate * dpe + dgate * pe;
+      ds_dpsi = dgate * u_sin[j] * pe;
+    }
+    else
+    {
+      gate = cd >= u_cos[j] ? 1.0 : 0.0;
+      ds_dcd = gate * dpe;
+    }
+    s = gate * pe;
+  }
+#endif
+  float att = h * s;
+  float lit = att * ndl;
+  if (lit <= 0.0)
+  {
+    return;
+  }
+  float kI = k * u_int[j];
+  float pw = 0.0;
+  float a3 = 0.0;
+  float rv = 0.0;
+#ifdef SPECULAR
+  rv = dot(l, vr);
+  float mrv = max(rv, 1e-5);
+  pw = pow(mrv, u_power);
+  a3 = rv > 1e-5 ? kI * u_specular * att * u_power * pow(mrv, u_power - 1.0) : 0.0;
+#endif
+  float a1 = kI * (u_diffuse * ndl + u_specular * pw);  // coefficient of d(att)
+  float a2 = kI * u_diffuse * att;                      // coefficient of d(N.-L)
+  float inv_d = 1.0 / d;
+  float h_ds = h * ds_dcd;
+  float alpha = a1 * (-s * dh_dd + h_ds * cd * inv_d) + a2 * ndl * inv_d + a3 * rv * inv_d;
+  vec3 dp = alpha * l + (a2 * inv_d) * n - (a1 * h_ds * inv_d) * u_dir[j] - (a3 * inv_d) * vr;
+  a = vec4(dp, k * (u_diffuse * lit + u_specular * att * pw));
+  b = vec4((a1 * h_ds) * l, a1 * h * ds_dpsi);
+}
+
 void main()
 {
-  vec4 g[2 * GRAD_LIGHTS];
-  for (int k = 0; k < 2 * GRAD_LIGHTS; ++k)
-  {
-    g[k] = vec4(0.0);
-  }
   vec4 value = vec4(0.0);
+  float k = 0.0;
   ivec2 ij = ivec2(texCoord * float(u_side));
+  vec4 pt = vec4(0.0);
+  vec4 nw = vec4(0.0);
+  vec4 ex = vec4(0.0);
   if (ij.y * u_side + ij.x < u_n)
   {
-    vec4 pt = texelFetch(u_points, ij, 0);
-    vec4 nw = texelFetch(u_normals, ij, 0);
-    vec4 ex = texelFetch(u_extra, ij, 0);
+    pt = texelFetch(u_points, ij, 0);
+    nw = texelFetch(u_normals, ij, 0);
+    ex = texelFetch(u_extra, ij, 0);
     float c = texelFetch(u_c, ij, 0).r;
     float t = pt.w;
     float w = nw.w;
@@ -67,84 +143,17 @@ void main()
       slope = sign(r);
     }
     value = ex.w < 0.5 ? vec4(w * v, 0.0, 0.0, 0.0) : vec4(0.0, w * v, 0.0, 0.0);
-    float k = clipped ? w * slope : 0.0;  // dF / dc_i
-    vec3 x = pt.xyz;
-    vec3 n = nw.xyz;
-    vec3 vr = ex.xyz;
-    for (int j = 0; j < u_m; ++j)
-    {
-      vec3 dx = x - u_pos[j];
-      float d = max(length(dx), 1e-12);
-      vec3 l = dx / d;
-      float ndl = -dot(n, l);
-      float h = 1.0;
-      float dh_dd = 0.0;
-#ifdef ATTENUATION
-      float q = u_att[j].x + u_att[j].y * d + u_att[j].z * d * d;
-      h = 1.0 / q;
-      dh_dd = -(u_att[j].y + 2.0 * u_att[j].z * d) * h * h;
-#endif
-      float cd = 0.0;
-      float s = 1.0;
-      float ds_dcd = 0.0;
-      float ds_dpsi = 0.0;
-#ifdef CONE
-      cd = dot(l, u_dir[j]);
-      if (u_spot[j] != 0.0)
-      {
-        float e = u_exp[j];
-        float cdp = max(cd, 0.0);
-        float pe = e == 0.0 ? 1.0 : (cdp > 0.0 ? pow(cdp, e) : 0.0);
-        float dpe = (cdp > 0.0 && e != 0.0) ? e * pow(cdp, e - 1.0) : 0.0;
-        float gate;
-        if (u_softness > 0.0)
-        {
-          float u = clamp((cd - u_cos[j]) / u_softness + 0.5, 0.0, 1.0);
-          gate = u * u * (3.0 - 2.0 * u);
-          float dgate = 6.0 * u * (1.0 - u) / u_softness;
-          ds_dcd = gate * dpe + dgate * pe;
-          ds_dpsi = dgate * u_sin[j] * pe;
-        }
-        else
-        {
-          gate = cd >= u_cos[j] ? 1.0 : 0.0;
-          ds_dcd = gate * dpe;
-        }
-        s = gate * pe;
-      }
-#endif
-      float att = h * s;
-      float lit = att * ndl;
-      if (lit <= 0.0 || k == 0.0)
-      {
-        continue;
-      }
-      float kI = k * u_int[j];
-      float pw = 0.0;
-      float a3 = 0.0;
-      float rv = 0.0;
-#ifdef SPECULAR
-      rv = dot(l, vr);
-      float mrv = max(rv, 1e-5);
-      pw = pow(mrv, u_power);
-      a3 = rv > 1e-5 ? kI * u_specular * att * u_power * pow(mrv, u_power - 1.0) : 0.0;
-#endif
-      float a1 = kI * (u_diffuse * ndl + u_specular * pw);  // coefficient of d(att)
-      float a2 = kI * u_diffuse * att;                      // coefficient of d(N.-L)
-      float inv_d = 1.0 / d;
-      float h_ds = h * ds_dcd;
-      float alpha = a1 * (-s * dh_dd + h_ds * cd * inv_d) + a2 * ndl * inv_d + a3 * rv * inv_d;
-      vec3 dp = alpha * l + (a2 * inv_d) * n - (a1 * h_ds * inv_d) * u_dir[j] - (a3 * inv_d) * vr;
-      float di = k * (u_diffuse * lit + u_specular * att * pw);
-      g[2 * j] = vec4(dp, di);
-      g[2 * j + 1] = vec4((a1 * h_ds) * l, a1 * h * ds_dpsi);
-    }
+    k = clipped ? w * slope : 0.0;  // dF / dc_i; 0 on padding texels
   }
+  vec4 a0, b0, a1, b1, a2, b2;
+  light_grad(0, pt.xyz, nw.xyz, ex.xyz, k, a0, b0);
+  light_grad(1, pt.xyz, nw.xyz, ex.xyz, k, a1, b1);
+  light_grad(2, pt.xyz, nw.xyz, ex.xyz, k, a2, b2);
   gl_FragData[0] = value;
-  gl_FragData[1] = g[0];
-  gl_FragData[2] = g[1];
-  gl_FragData[3] = g[2];
-  gl_FragData[4] = g[3];
-  gl_FragData[5] = g[4];
-  gl_FragData[6] = g[5];
+  gl_FragData[1] = a0;
+  gl_FragData[2] = b0;
+  gl_FragData[3] = a1;
+  gl_FragData[4] = b1;
+  gl_FragData[5] = a2;
+  gl_FragData[6] = b2;
 }
