@@ -238,7 +238,7 @@ class Float32InputNumpy(NumpyBackend):
         return super()._shade(rounded, softness, weights)
 
 
-def solve_case(case, backend: str) -> dict:
+def solve_case(case, backend: str, **options) -> dict:
     """Solve one harness case; f, seconds, evaluations and the clamped lighting after."""
     if backend == "numpy-f32in":
         d = case.designer("numpy")
@@ -246,21 +246,21 @@ def solve_case(case, backend: str) -> dict:
     else:
         d = case.designer(backend)
     try:
-        res = d.solve()
+        res = d.solve(**options)
         c = np.clip(d.intensities(), 0.0, 1.0)
     finally:
         d.close()
     return {"f": res.objective, "seconds": res.seconds, "evals": res.evaluations, "c": c}
 
 
-def harness_rows(seeds: int) -> list[dict]:
+def harness_rows(seeds: int, **options) -> list[dict]:
     """Every harness case (HARNESS_MESHES x seeds) on numpy, the GPU and the control."""
     from . import harness
 
     rows = []
     for mesh in HARNESS_MESHES:
         for case in harness.cases(mesh, range(seeds)):
-            r = {b: solve_case(case, b) for b in ("numpy", "gpu", "numpy-f32in")}
+            r = {b: solve_case(case, b, **options) for b in ("numpy", "gpu", "numpy-f32in")}
             ref = r["numpy"]
             row = {"case": case.scenario.label, "numpy": ref}
             for b in ("gpu", "numpy-f32in"):
@@ -375,6 +375,7 @@ def _summary(rows, key) -> str:
 
 
 def report(rows, small_rows, solves, sweep, device, harness=(), terrain=(), auto=()) -> str:
+    """The markdown of backends.md; ``harness`` is a list of (title, harness_rows)."""
     x_eval = crossover(small_rows + rows)
     grad_rows = [dict(r, gpu=r["gpu_grad"], numpy=r["numpy_grad"]) for r in small_rows + rows]
     x_grad = crossover(grad_rows)
@@ -443,10 +444,10 @@ def report(rows, small_rows, solves, sweep, device, harness=(), terrain=(), auto
             f"time ratio {statistics.median(ratios):.2f} (each run's pair measured back to "
             "back).",
         ]
-    if harness:
+    for title, h_rows in harness:
         lines += [
             "",
-            f"## Accuracy harness scenarios ({len(harness)} cases: "
+            f"## Accuracy harness scenarios, {title} ({len(h_rows)} cases: "
             f"{', '.join(HARNESS_MESHES)}; seeds as `benchmarks.harness.cases`)",
             "",
             "`dc` = |clip(c_gpu) - clip(c_numpy)| averaged over the mesh after the solve. The "
@@ -455,11 +456,11 @@ def report(rows, small_rows, solves, sweep, device, harness=(), terrain=(), auto
             "rounding alone moves this solver's result.",
             "",
         ]
-        lines += _harness_table(harness)
+        lines += _harness_table(h_rows)
         lines += [
             "",
-            f"- GPU: {_summary(harness, 'gpu')}",
-            f"- float32-input numpy control: {_summary(harness, 'numpy-f32in')}",
+            f"- GPU: {_summary(h_rows, 'gpu')}",
+            f"- float32-input numpy control: {_summary(h_rows, 'numpy-f32in')}",
         ]
     lines += [
         "",
@@ -499,6 +500,13 @@ def main(argv=None) -> int:
     ap.add_argument("--no-solve", action="store_true", help="skip every solve")
     ap.add_argument("--seeds", type=int, default=3, help="harness seeds per mesh (0: skip)")
     ap.add_argument("--terrain-repeats", type=int, default=3, help="0: skip the terrain")
+    ap.add_argument(
+        "--harness-tol",
+        type=float,
+        nargs="*",
+        default=[1e-7],
+        help="also solve the harness scenarios with these SolveOptions.tol values",
+    )
     args = ap.parse_args(argv)
 
     import crayon_vtk as cv
@@ -542,7 +550,10 @@ def main(argv=None) -> int:
         if args.terrain_repeats:
             terrain = terrain_runs(args.terrain_repeats)
         if args.seeds:
-            harness = harness_rows(args.seeds)
+            harness = [("default SolveOptions", harness_rows(args.seeds))]
+            for tol in args.harness_tol:
+                print(f"harness with tol={tol:g}", flush=True)
+                harness.append((f"tol={tol:g}", harness_rows(args.seeds, tol=tol)))
     text = report(rows, small_rows, solves, sweep, device, harness, terrain, auto)
     RESULTS.parent.mkdir(parents=True, exist_ok=True)
     RESULTS.write_text(text)
