@@ -19,7 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
-from crayon_vtk.backends import NumpyBackend
+from crayon_vtk.backends import AUTO_MARGIN, NumpyBackend
 from crayon_vtk.backends.base import Problem
 from crayon_vtk.material import Material
 from crayon_vtk.shading import Effects, LightArrays
@@ -481,7 +481,8 @@ def report(rows, small_rows, solves, sweep, device, harness=(), terrain=(), auto
     if auto:
         lines += [
             '- `make_backend("auto", n)` times value+grad of both once per size class '
-            "(`crayon_vtk.backends.measure`) and takes the faster; here:",
+            "(`crayon_vtk.backends.measure`, 3 lights) and takes the GPU where numpy is "
+            f"{AUTO_MARGIN}x slower or more; here:",
             "",
             "| size class | numpy value+grad ms | GPU value+grad ms | auto picks |",
             "|---:|---:|---:|---|",

@@ -507,7 +507,7 @@ def test_make_backend_by_name():
 
 def _store(path, size, numpy_s, gpu_s):
     entry = {"n": size, "numpy_s": numpy_s, "gpu_s": gpu_s}
-    entry["choice"] = "gpu" if gpu_s < numpy_s else "numpy"
+    entry["choice"] = "gpu" if numpy_s > backends.AUTO_MARGIN * gpu_s else "numpy"
     path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text(json.dumps({backends._machine(): {str(size): entry}}))
 
@@ -518,7 +518,7 @@ def test_auto_measures_once_per_size_class_and_logs_why(gpu, auto_cache, caplog,
         first = make_backend("auto", 3000)
     record = json.loads(auto_cache.read_text())[backends._machine()]["4096"]
     assert record["numpy_s"] > 0 and record["gpu_s"] > 0
-    faster = "gpu" if record["gpu_s"] < record["numpy_s"] else "numpy"
+    faster = "gpu" if record["numpy_s"] > backends.AUTO_MARGIN * record["gpu_s"] else "numpy"
     assert first.name == record["choice"] == faster
     assert f"auto -> {first.name}" in caplog.text and "measured" in caplog.text
     first.close()
@@ -538,7 +538,7 @@ def test_auto_measures_once_per_size_class_and_logs_why(gpu, auto_cache, caplog,
 
 @pytest.mark.gl
 def test_auto_follows_the_measurement_not_the_size(gpu, auto_cache, monkeypatch, caplog):
-    _store(auto_cache, 256, numpy_s=2e-3, gpu_s=1e-3)  # tiny problem, GPU measured faster
+    _store(auto_cache, 256, numpy_s=2e-3, gpu_s=1e-3)  # tiny problem, GPU measured 2x faster
     with caplog.at_level(logging.INFO, logger="crayon_vtk"):
         small = make_backend("auto", 200)
     assert small.name == "gpu" and small.has_gradient and "numpy 2 ms, gpu 1 ms" in caplog.text

@@ -29,6 +29,11 @@ AUTO_LIGHTS = 3
 #: least AUTO_REPEATS, more for small problems until AUTO_BUDGET_S seconds are spent.
 AUTO_REPEATS = 5
 AUTO_BUDGET_S = 0.5
+#: "auto" takes the GPU only where numpy's value+gradient is this many times slower: a solve
+#: also pays the GL context, shader compilation and uploads, and near the crossover a
+#: shared machine's noise would flip the choice (benchmarks/results/backends.md: at a
+#: 3.7k-vertex sample GPU solves took 1.3x numpy's time at an equal evaluation cost).
+AUTO_MARGIN = 1.5
 _AUTO_MAX_REPEATS = 41
 
 __all__ = [
@@ -144,7 +149,8 @@ def measure(n: int, gpu: ObjectiveBackend, repeats: int = AUTO_REPEATS) -> dict:
 
     Returns
     -------
-    dict with ``n``, ``numpy_s``, ``gpu_s`` (float seconds) and ``choice`` (the faster).
+    dict with ``n``, ``numpy_s``, ``gpu_s`` (float seconds) and ``choice``: ``"gpu"`` where
+    ``numpy_s > AUTO_MARGIN * gpu_s``, else ``"numpy"``.
     """
     problem, lights = _timing_problem(n)
     ref = NumpyBackend()
@@ -166,7 +172,7 @@ def measure(n: int, gpu: ObjectiveBackend, repeats: int = AUTO_REPEATS) -> dict:
         "n": n,
         "numpy_s": numpy_s,
         "gpu_s": gpu_s,
-        "choice": "gpu" if gpu_s < numpy_s else "numpy",
+        "choice": "gpu" if numpy_s > AUTO_MARGIN * gpu_s else "numpy",
     }
 
 
@@ -217,9 +223,9 @@ def make_backend(name: str, n_vertices: int, render_window=None) -> ObjectiveBac
     ----------
     name : {"numpy", "gpu", "auto"}
         ``"numpy"``: :class:`NumpyBackend`. ``"gpu"``: :class:`~crayon_vtk.backends.gpu.GpuBackend`
-        or :class:`BackendUnavailableError`. ``"auto"``: whichever evaluated value and
-        gradient faster when both were timed here at this problem size
-        (:func:`auto_choice`); numpy where no GL context can be created. The reason is
+        or :class:`BackendUnavailableError`. ``"auto"``: the GPU where its value and
+        gradient were timed here, at this problem size, :data:`AUTO_MARGIN` times faster
+        than numpy's (:func:`auto_choice`); else, or without a GL context, numpy. The reason is
         logged on the ``crayon_vtk`` logger.
     n_vertices : int
         Size of the problem the backend will hold.
