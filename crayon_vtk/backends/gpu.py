@@ -1,11 +1,12 @@
 """GPU objective backend: the data terms as a VTK OpenGL fragment pass (paper section 5.1).
 
 Each sample vertex is one texel of a square power-of-two float texture. One fragment pass
-(``glsl/shade_fs.glsl``) evaluates :func:`crayon_vtk.shading.shade` per texel and writes
-``w |seen(c, t) - t|`` (as :func:`~crayon_vtk.backends.numpy_backend.seen`: c clamped at 1
-against a saturated target t = 1) into R for hit vertices and G for the V_other sample; a 2x2
-sum pass (``glsl/reduce_fs.glsl``) then halves the texture ``log2(side)`` (log4 of the texel count)
-times, and only the final 1x1 texel is read back. Padding texels write 0.
+(``crayon_vtk/glsl/shade_fs.glsl``) evaluates :func:`crayon_vtk.shading.shade` per texel and
+writes ``w |seen(c, t) - t|`` (as :func:`~crayon_vtk.backends.numpy_backend.seen`: c clamped
+at 1 against a saturated target t = 1) into R for hit vertices and G for the V_other sample;
+a 2x2 sum pass (``crayon_vtk/glsl/reduce_fs.glsl``) then halves the texture ``log2(side)``
+times, and only the final 1x1 texel is read back. Padding texels write 0. The gradient
+(``crayon_vtk/glsl/grad_fs.glsl``) is reduced the same way over seven float targets.
 
 Everything goes through VTK's own OpenGL layer (``vtkTextureObject``,
 ``vtkOpenGLFramebufferObject``, the window's shader cache), so the backend runs in its own
