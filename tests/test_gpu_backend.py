@@ -400,7 +400,7 @@ def test_textures_are_reused_and_released(geometry):
     lights = random_rig(rng, 4, True, False)
     backend.set_problem(problem)
     first = _handles(backend)
-    assert len(first) == 3 + 8 and all(first)  # 3 data textures, levels 128 .. 1 for 14896 vertices
+    assert len(first) == 4 + 8 and all(first)  # 4 data textures, levels 128 .. 1 for 14896 vertices
     values = [backend.data_terms(lights).tolist() for _ in range(3)]
     assert values[0] == values[1] == values[2] and backend.evaluations == 3
     backend.intensities(lights)
@@ -410,7 +410,7 @@ def test_textures_are_reused_and_released(geometry):
     )
     assert _handles(backend) == first  # same size: uploaded into the same textures
     backend.set_problem(make_problem(points[:4000], normals[:4000], rng, True, True, False))
-    assert len(backend.textures) == 3 + 8 - 1  # 128 -> 64 texels a side: new, smaller pyramid
+    assert len(backend.textures) == 4 + 8 - 1  # 128 -> 64 texels a side: new, smaller pyramid
     assert errors() == []
     old = backend.textures
     backend.close()
@@ -647,3 +647,55 @@ def test_set_problem_needs_an_eye_for_specular(gpu):
 
 if __name__ == "__main__" and sys.argv[1:2] == ["--child"]:
     _child_main(sys.argv[2])
+
+
+@pytest.mark.gl
+@pytest.mark.parametrize("softness", [0.0, 0.03])
+def test_soft_subtractive_lights_and_exposure_agree_with_numpy(gpu, softness):
+    """The look's terms in the pass: soft spots (exponent tied to the cone, with its chain
+    rule), a subtractive light and the over-exposure penalty on V_other."""
+    import crayon_vtk as cv
+
+    rng = np.random.default_rng(5)
+    n = 3000
+    X = rng.normal(size=(n, 3))
+    X /= np.linalg.norm(X, axis=1, keepdims=True)
+    N, X = X.copy(), 0.3 * X
+    targets = np.clip(rng.random(n) * 0.8, 0.0, 1.0)
+    targets[:200] = 1.0
+    groups = (np.arange(n) >= 500).astype(int)
+    gain = np.where(groups == 1, 10.0, 0.0)
+    cap = np.maximum(1.0, 1.1 * rng.random(n))
+    problem = Problem(
+        X,
+        N,
+        targets,
+        rng.random(n) / n,
+        groups,
+        Material(specular=0.3),
+        np.array([0.0, 0.0, 3.0]),
+        Effects.full(),
+        exposure_gain=gain,
+        exposure_cap=cap,
+    )
+    rig = [
+        cv.Spotlight.soft(position=(0.3, 0.2, 1.2), intensity=0.9, cone_angle=35.0),
+        cv.Spotlight.soft(position=(-1, 0.2, 0.5), intensity=-0.4, cone_angle=25.0),
+        cv.Spotlight(position=(0, -1, 0.5), intensity=0.7, cone_angle=40.0),
+    ]
+    lights = LightArrays.from_spotlights(rig, Frame(np.zeros(3), 1.0))
+    assert np.count_nonzero(lights.exponent_slope) == 2
+    ref = NumpyBackend()
+    ref.set_problem(problem)
+    gpu.set_problem(problem)
+    want, got = ref.data_terms(lights, softness), gpu.data_terms(lights, softness)
+    np.testing.assert_allclose(got, want, rtol=REL_TERMS * 10)
+    (sw, gw), (sg, gg) = (b.data_terms_and_grad(lights, softness, 1e-3) for b in (ref, gpu))
+    np.testing.assert_allclose(sg, sw, rtol=REL_TERMS * 10)
+    for name in ("position", "direction", "intensity", "cone"):
+        a, b = getattr(gw, name), getattr(gg, name)
+        assert np.max(np.abs(a - b)) <= REL_GRAD * np.max(np.abs(a)), name
+    # the penalty is really on: without it the sums differ
+    off = dataclasses.replace(problem, exposure_gain=None)
+    ref.set_problem(off)
+    assert not np.allclose(ref.data_terms(lights, softness), want)

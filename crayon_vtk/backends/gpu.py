@@ -180,7 +180,7 @@ class _Buffers:
     """GL objects of one problem size: vertex data textures and the reduction pyramid."""
 
     side: int
-    data: list  # points+target, normals+weight, reflect(V, N)+group: RGBA32F each
+    data: list  # points+target, normals+weight, reflect(V, N)+group, exposure: RGBA32F each
     levels: list  # _Target of sides side, side/2, ..., 1 (RG32F)
     accum: list = field(default_factory=list)  # two R32F _Targets, only for > MAX_LIGHTS lights
     #: GRAD_TARGETS RGBA32F textures per level, side .. 1; made by the first gradient call
@@ -200,7 +200,8 @@ class _Buffers:
 
 
 def _vertex_data(problem: Problem, side: int) -> list[np.ndarray]:
-    """The three (side*side, 4) float32 arrays uploaded per problem, zero-padded."""
+    """The four (side*side, 4) float32 arrays uploaded per problem, zero-padded: the last
+    holds the over-exposure penalty (gain, cap) of ``Problem.exposure_gain``."""
     n = problem.n
     X = np.asarray(problem.points, dtype=float)
     N = np.asarray(problem.normals, dtype=float)
@@ -210,10 +211,13 @@ def _vertex_data(problem: Problem, side: int) -> list[np.ndarray]:
         V = np.asarray(problem.eye, dtype=float)[None, :] - X
         V /= np.maximum(np.linalg.norm(V, axis=1, keepdims=True), 1e-300)
         vr = V - 2.0 * np.einsum("nk,nk->n", N, V)[:, None] * N
+    gain = np.zeros(n) if problem.exposure_gain is None else problem.exposure_gain
+    cap = np.ones(n) if problem.exposure_cap is None else problem.exposure_cap
     columns = [
         np.c_[X, problem.targets],
         np.c_[N, problem.weights],
         np.c_[vr, (np.asarray(problem.groups) != 0).astype(float)],
+        np.c_[gain, cap, np.zeros((n, 2))],
     ]
     out = []
     for col in columns:
@@ -241,6 +245,7 @@ def _light_uniforms(lights: LightArrays, start: int, stop: int, sine: bool = Fal
     }
     if sine:
         out["u_sin"] = (1, flat(np.sin(lights.cone)))
+        out["u_eslope"] = (1, flat(lights.exponent_slope))
     return out
 
 
@@ -403,7 +408,7 @@ class GpuBackend(ObjectiveBackend):
         super().set_problem(problem)
 
     def _create_buffers(self, side: int) -> _Buffers:
-        data = [_float_texture(self.window, side, 4) for _ in range(3)]
+        data = [_float_texture(self.window, side, 4) for _ in range(4)]
         return _Buffers(side, data, self._create_pyramid(side, 1, comps=2))
 
     def _create_pyramid(self, side: int, count: int, comps: int = 4) -> list:
@@ -499,7 +504,7 @@ class GpuBackend(ObjectiveBackend):
         ):
             program.SetUniformf(name, float(value))
         _set_light_uniforms(program, lights, start, stop, sine=True)
-        inputs = dict(zip(("u_points", "u_normals", "u_extra"), self._buffers.data))
+        inputs = dict(zip(("u_points", "u_normals", "u_extra", "u_expo"), self._buffers.data))
         inputs["u_c"] = self._buffers.levels[0].texture
         self._draw(key, program, inputs, target, used_rows(p.n, target.side))
 
@@ -548,7 +553,7 @@ class GpuBackend(ObjectiveBackend):
         ):
             program.SetUniformf(name, float(value))
         _set_light_uniforms(program, lights, start, stop)
-        inputs = dict(zip(("u_points", "u_normals", "u_extra"), self._buffers.data))
+        inputs = dict(zip(("u_points", "u_normals", "u_extra", "u_expo"), self._buffers.data))
         if base is not None:
             inputs["u_base"] = base.texture
         self._draw(key, program, inputs, target, used_rows(p.n, target.side))

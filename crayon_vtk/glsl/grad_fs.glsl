@@ -15,6 +15,7 @@ in vec2 texCoord;
 uniform sampler2D u_points;   // xyz position, w target t
 uniform sampler2D u_normals;  // xyz unit normal, w weight
 uniform sampler2D u_extra;    // xyz reflect(V, N), w group
+uniform sampler2D u_expo;     // r over-exposure gain, g its cap (Problem.exposure_gain)
 uniform sampler2D u_c;        // r: unclamped intensity from every light
 
 uniform int u_n;
@@ -27,6 +28,7 @@ uniform float u_int[GRAD_LIGHTS];
 uniform float u_cos[GRAD_LIGHTS];
 uniform float u_sin[GRAD_LIGHTS];  // sin(cone half-angle): d cos(psi) / d psi = -sin(psi)
 uniform float u_exp[GRAD_LIGHTS];
+uniform float u_eslope[GRAD_LIGHTS];  // d(exponent)/d(psi) of a soft spot, else 0
 uniform float u_spot[GRAD_LIGHTS];
 uniform float u_diffuse;
 uniform float u_specular;
@@ -67,6 +69,8 @@ void light_grad(int j, vec3 x, vec3 n, vec3 vr, float k, out vec4 a, out vec4 b)
     float cdp = max(cd, 0.0);
     float pe = e == 0.0 ? 1.0 : (cdp > 0.0 ? pow(cdp, e) : 0.0);
     float dpe = (cdp > 0.0 && e != 0.0) ? e * pow(cdp, e - 1.0) : 0.0;
+    // a soft spot's exponent follows its cone: d(cd^e)/d(psi) = cd^e ln(cd) de/dpsi
+    float dpe_dpsi = cdp > 0.0 ? pe * log(cdp) * u_eslope[j] : 0.0;
     float gate;
     if (u_softness > 0.0)
     {
@@ -74,12 +78,13 @@ void light_grad(int j, vec3 x, vec3 n, vec3 vr, float k, out vec4 a, out vec4 b)
       gate = u * u * (3.0 - 2.0 * u);
       float dgate = 6.0 * u * (1.0 - u) / u_softness;
       ds_dcd = gate * dpe + dgate * pe;
-      ds_dpsi = dgate * u_sin[j] * pe;
+      ds_dpsi = dgate * u_sin[j] * pe + gate * dpe_dpsi;
     }
     else
     {
       gate = cd >= u_cos[j] ? 1.0 : 0.0;
       ds_dcd = gate * dpe;
+      ds_dpsi = gate * dpe_dpsi;
     }
     s = gate * pe;
   }
@@ -142,8 +147,29 @@ void main()
       v = abs(r);
       slope = sign(r);
     }
-    value = ex.w < 0.5 ? vec4(w * v, 0.0, 0.0, 0.0) : vec4(0.0, w * v, 0.0, 0.0);
     k = clipped ? w * slope : 0.0;  // dF / dc_i; 0 on padding texels
+    // over-exposure penalty, a smoothed hinge (|e| + e) / 2 as numpy_backend's
+    vec2 expo = texelFetch(u_expo, ij, 0).rg;
+    if (expo.r > 0.0)
+    {
+      float e = c - expo.g;
+      float hinge;
+      float dhinge;
+      if (u_eps > 0.0)
+      {
+        float root = sqrt(e * e + u_eps * u_eps);
+        hinge = 0.5 * (e * e / (root + u_eps) + e);  // = (root - eps + e) / 2
+        dhinge = 0.5 * (e / root + 1.0);
+      }
+      else
+      {
+        hinge = max(e, 0.0);
+        dhinge = e > 0.0 ? 1.0 : 0.0;
+      }
+      v += expo.r * hinge;
+      k += w * expo.r * dhinge;
+    }
+    value = ex.w < 0.5 ? vec4(w * v, 0.0, 0.0, 0.0) : vec4(0.0, w * v, 0.0, 0.0);
   }
   vec4 a0, b0, a1, b1, a2, b2;
   light_grad(0, pt.xyz, nw.xyz, ex.xyz, k, a0, b0);

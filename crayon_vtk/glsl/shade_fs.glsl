@@ -13,6 +13,7 @@ in vec2 texCoord;              // texel centre (i + 0.5) / side of the full-scre
 uniform sampler2D u_points;   // xyz position, w target t
 uniform sampler2D u_normals;  // xyz unit normal, w weight
 uniform sampler2D u_extra;    // xyz reflect(V, N) with V the unit vector to the eye, w group
+uniform sampler2D u_expo;     // r over-exposure gain, g its cap (Problem.exposure_gain)
 #ifdef HAS_BASE
 uniform sampler2D u_base;     // r: intensity from earlier chunks (ambient included)
 #endif
@@ -109,7 +110,8 @@ void main()
   // numpy_backend.seen(): VTK clamps at 1, so c is clamped only against a saturated target;
   // below an unsaturated one an over-exposed vertex keeps showing its distance.
   float seen = pt.w >= 1.0 ? min(c, 1.0) : c;
-  float r = nw.w * abs(seen - pt.w);
+  vec2 expo = texelFetch(u_expo, ij, 0).rg;
+  float r = nw.w * (abs(seen - pt.w) + expo.r * max(c - expo.g, 0.0));
   bool hit = texelFetch(u_extra, ij, 0).w < 0.5;
   gl_FragData[0] = hit ? vec4(r, 0.0, 0.0, 0.0) : vec4(0.0, r, 0.0, 0.0);
 #endif
