@@ -35,3 +35,7 @@ class SolveError(CrayonError):
 
 class InvalidArgumentError(CrayonError):
     """An argument has the wrong type, shape or value."""
+
+
+class SolveCancelled(SolveError):
+    """The user cancelled a running solve; lights, history and strokes are as they were."""

@@ -7,7 +7,8 @@ from __future__ import annotations
 
 import numpy as np
 import pyvista as pv
-import vtk
+from vtkmodules.vtkFiltersSources import vtkRegularPolygonSource
+from vtkmodules.vtkRenderingCore import vtkActor2D, vtkPolyDataMapper, vtkPolyDataMapper2D
 
 from .strokes import PENS
 
@@ -24,7 +25,7 @@ GLYPH_LENGTH = 0.15
 
 def _flat_actor(poly, color, *, points=False, line_width=3.0, point_size=5.0) -> pv.Actor:
     """An unlit, bounds-neutral actor for overlays in the scene (marks, glyphs)."""
-    mapper = vtk.vtkPolyDataMapper()
+    mapper = vtkPolyDataMapper()
     mapper.SetInputData(poly)
     mapper.ScalarVisibilityOff()
     actor = pv.Actor(mapper=mapper)
@@ -180,12 +181,12 @@ class BrushCursor:
 
     def __init__(self, plotter):
         self._plotter = plotter
-        self._source = vtk.vtkRegularPolygonSource()
+        self._source = vtkRegularPolygonSource()
         self._source.SetNumberOfSides(40)
         self._source.GeneratePolygonOff()
-        mapper = vtk.vtkPolyDataMapper2D()
+        mapper = vtkPolyDataMapper2D()
         mapper.SetInputConnection(self._source.GetOutputPort())
-        self.actor = vtk.vtkActor2D()
+        self.actor = vtkActor2D()
         self.actor.SetMapper(mapper)
         self.actor.GetProperty().SetLineWidth(1.5)
         self.actor.VisibilityOff()

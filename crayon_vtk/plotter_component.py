@@ -30,18 +30,22 @@ Key bindings (chosen not to clash with pyvista's and VTK's own: ``r`` reset came
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
 import pyvista as pv
 
 from .camera import display_to_rays
-from .designer import LightDesigner
 from .errors import CrayonError, InvalidArgumentError
 from .overlays import MARK_OFFSET, BrushCursor, LightGlyphs, StrokeMarks
 from .raycast import first_hits
-from .render import set_scene_lights
+from .render import restore_lights, scene_lights, set_scene_lights
 from .strokes import PENS
+
+if TYPE_CHECKING:  # the designer (and scipy under it) loads on the first enable()
+    from .designer import LightDesigner
 
 #: Brush radius limits in pixels.
 MIN_RADIUS_PX, MAX_RADIUS_PX = 1.0, 200.0
@@ -195,6 +199,7 @@ class CrayonComponent:
         self._show_status = True
         self._owns_designer = False
         self._key_overrides: dict = {}
+        self._user_lights: list | None = None  # the plotter's lights before enable()
 
     # -- session ---------------------------------------------------------------------
     def enable(
@@ -223,6 +228,8 @@ class CrayonComponent:
         CrayonError
             If the mesh cannot be used; a running session is then left as it was.
         """
+        from .designer import LightDesigner
+
         if isinstance(mesh, LightDesigner):
             if designer_options:
                 raise InvalidArgumentError("designer options cannot be given with a LightDesigner")
@@ -234,6 +241,8 @@ class CrayonComponent:
             )  # validate before tearing down
         self._teardown_scene()
         self._release_designer()
+        if self._user_lights is None:  # a second enable() keeps the lights of the first
+            self._user_lights = scene_lights(self._plotter)
         self.designer, self._owns_designer = designer, owned
         self.actor = designer.add_to(self._plotter)
         if self._cursor is None:
@@ -255,8 +264,22 @@ class CrayonComponent:
         self._emit("designer")
         return designer
 
-    def disable(self) -> None:
-        """End the session: remove observers, marks, glyphs and texts (the mesh stays)."""
+    def disable(self, *, keep_lights: bool = False) -> None:
+        """End the session: remove observers, marks, glyphs and texts (the mesh stays).
+
+        Parameters
+        ----------
+        keep_lights : bool, default: False
+            By default the plotter gets back the lights it had before :meth:`enable` (the
+            same ``pv.Light`` objects: positions, intensities, types), as pyvista's own
+            ``disable_*`` methods undo their ``enable_*``: turning the plugin off leaves the
+            scene as it found it. ``True`` keeps the designed rig lighting the scene.
+        """
+        if self.solving:
+            raise InvalidArgumentError("cannot disable while a solve is running")
+        if not keep_lights and self._user_lights is not None:
+            restore_lights(self._plotter, self._user_lights)
+        self._user_lights = None
         self._teardown_scene(keep_mesh=True)
         if self._mouse is not None:
             self._mouse.remove()
@@ -294,7 +317,8 @@ class CrayonComponent:
         """Call ``callback(event: str)`` after every change.
 
         Events: ``"designer"`` (new session), ``"pen"`` (pen or brush), ``"strokes"``
-        (pending strokes changed), ``"lights"`` (lights changed), ``"message"``.
+        (pending strokes changed), ``"busy"`` (a solve began: :attr:`solving`), ``"lights"``
+        (lights changed, or a solve ended), ``"message"``.
         """
         self._listeners.append(callback)
 
@@ -448,7 +472,10 @@ class CrayonComponent:
 
     def clear_strokes(self) -> None:
         """Forget the pending strokes."""
-        self._require().clear_strokes()
+        d = self._require()
+        if self.solving:
+            raise InvalidArgumentError("cannot clear the strokes while a solve is running")
+        d.clear_strokes()
         self._sync()
         self._emit("strokes")
 
@@ -470,33 +497,71 @@ class CrayonComponent:
         Parameters
         ----------
         **options
-            Passed to :meth:`LightDesigner.solve` (``method``, ``progress``, ...).
+            Passed to :meth:`LightDesigner.solve` (``method``, ``progress``, ...). The solve
+            runs on this thread; ``progress(stage, fraction)`` is called between optimiser
+            iterations, and an exception it raises (e.g.
+            :class:`~crayon_vtk.errors.SolveCancelled`) ends the
+            solve with the lights, history and strokes as they were.
 
         Returns
         -------
         SolveResult
         """
-        return self._run_solve(self._require().solve, **options)
+        return self._run_solve("solve", options)
 
     def repeat_last(self, **options):
         """Apply the last input again (:meth:`LightDesigner.repeat_last`) and show the lights."""
-        return self._run_solve(self._require().repeat_last, **options)
+        return self._run_solve("repeat", options)
 
-    def _run_solve(self, solve, **options):
-        """Run a designer solve (no re-entry, no half-drawn drag) and show its outcome."""
+    def begin_solve(self, what: str = "solve", **options):
+        """Enter the busy state and return the solve to run, as a callable of no arguments.
+
+        For a solve on another thread (the Qt viewer): the callable runs only the designer's
+        numerics and never touches the plotter. Hand its result to :meth:`end_solve` on the
+        plotter's thread (``None`` if it raised). In between, :attr:`solving` is True and
+        strokes, undo, redo and light changes are refused.
+
+        Parameters
+        ----------
+        what : {"solve", "repeat"}
+            :meth:`LightDesigner.solve` or :meth:`LightDesigner.repeat_last`.
+        **options
+            Passed to it.
+        """
+        d = self._require()
+        runs = {"solve": d.solve, "repeat": d.repeat_last}
+        if what not in runs:
+            raise InvalidArgumentError(f"what must be 'solve' or 'repeat', got {what!r}")
         if self.solving:
             raise InvalidArgumentError("a solve is already running")
         self._drag = None
+        self._marks.clear_trail()
         self.solving = True
-        try:
-            result = solve(**options)
-        finally:
-            self.solving = False
-            self._sync()
-        self.message = self._describe(result)
+        self._emit("busy")
+        return functools.partial(runs[what], **options)
+
+    def end_solve(self, result=None):
+        """Leave the busy state of :meth:`begin_solve` and show the designer's lights.
+
+        ``result`` is the solve's :class:`SolveResult`, or ``None`` when it raised: the
+        designer then kept its lights, history and strokes.
+        """
+        self.solving = False
+        self._sync()
+        if result is not None:
+            self.message = self._describe(result)
         self._update_status()
         self._render()
         self._emit("lights")
+        return result
+
+    def _run_solve(self, what: str, options: dict):
+        job = self.begin_solve(what, **options)
+        result = None
+        try:
+            result = job()
+        finally:
+            self.end_solve(result)
         return result
 
     def undo(self):
@@ -676,3 +741,4 @@ class CrayonComponent:
         self._release_designer()
         self.actor = None
         self._cursor = None
+        self._user_lights = None  # the plotter is going: nothing to give the lights back to
