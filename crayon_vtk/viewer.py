@@ -1,10 +1,15 @@
 """The crayon desktop viewer: a Qt window around ``plotter.crayon``.
 
 A thin layer over :class:`~crayon_vtk.plotter_component.CrayonComponent`: a toolbar with the
-two pens, the brush size, Solve / Undo / Redo / Repeat last input; a dock listing the lights
-with per-light DOF switches; a status bar with the solve's stage and progress; a File menu to
-open a mesh, load / save lights JSON and export a screenshot. Every action calls one
+two pens, the brush size, Solve / Cancel / Undo / Redo / Repeat last input; a dock listing the
+lights with per-light DOF switches; a status bar with the solve's stage and progress; a File
+menu to open a mesh, load / save lights JSON and export a screenshot. Every action calls one
 component (or designer) method; the viewer holds no numerics.
+
+A solve runs on a worker thread and reports its progress through a Qt signal, so the window
+stays live and Cancel can stop it (the designer then keeps its lights, history and strokes).
+The busy state is the component's (:attr:`CrayonComponent.solving`). A solve with the GPU
+backend stays on the GUI thread: its GL context belongs to the thread that created it.
 
 The keys of the component work while the 3-D view has the focus (``l`` bright pen, ``d``
 dark pen, ``n`` rotate, Enter solve, ``u`` undo, ``y`` redo, ``a`` repeat, ``[``/``]`` brush,
@@ -16,11 +21,14 @@ opens the embedded frog skeleton (:func:`crayon_vtk.data.frog_skeleton`).
 
 from __future__ import annotations
 
+import logging
 import os
 import sys
+import threading
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
-from .errors import CrayonError
+from .errors import CrayonError, SolveCancelled
 from .light_file import load_lights
 
 try:  # Qt is an optional dependency (the "qt" extra): fail only when the viewer is used.
@@ -37,6 +45,7 @@ MESH_FILTER = "Meshes (*.ply *.stl *.obj *.vtk *.vtp *.vtu *.g *.off *.glb *.glt
 LIGHTS_FILTER = "Lights JSON (*.json);;All files (*)"
 IMAGE_FILTER = "PNG image (*.png);;All files (*)"
 DOF_NAMES = ("position", "direction", "intensity", "cone")
+log = logging.getLogger("crayon_vtk")
 
 
 def _require_qt() -> None:
@@ -135,10 +144,8 @@ if _QT_ERROR is None:
             return False
 
     class SolveProgress:
-        """Status-bar stage label and progress bar, fed by the solver's progress callback.
-
-        Each call pumps the Qt event loop, so the window repaints between solver stages.
-        """
+        """Status-bar stage label and progress bar; called on the GUI thread with each of
+        the solver's progress reports (``stage``, ``fraction``)."""
 
         def __init__(self, status_bar):
             self.stage = QtWidgets.QLabel("")
@@ -157,14 +164,26 @@ if _QT_ERROR is None:
             self("solving", 0.0)
 
         def __call__(self, stage: str, fraction: float) -> None:
+            if self.stages_seen and self.stages_seen[-1] == (stage, float(fraction)):
+                return  # the optimiser's per-iteration ticks repeat the stage's last report
             self.stages_seen.append((stage, float(fraction)))
             self.stage.setText(stage)
             self.bar.setValue(round(100 * min(max(fraction, 0.0), 1.0)))
-            QtWidgets.QApplication.processEvents()
+
+        def repaint(self) -> None:
+            """Paint now, without the event loop (a solve on the GUI thread)."""
+            self.stage.repaint()
+            self.bar.repaint()
 
         def stop(self) -> None:
             self.bar.setVisible(False)
             self.stage.setText("")
+
+    class _SolveSignals(QtCore.QObject):
+        """Emitted from the solve's worker thread; delivered on the GUI thread (queued)."""
+
+        progressed = QtCore.Signal(str, float)
+        finished = QtCore.Signal(object, object)  # SolveResult or None, exception or None
 
     class CrayonViewer(QtWidgets.QMainWindow):
         """Main window of the crayon desktop viewer.
@@ -199,14 +218,21 @@ if _QT_ERROR is None:
         plotter : pyvistaqt.QtInteractor
             The 3-D view; ``plotter.crayon`` is the component.
         actions : dict of str -> QAction
-            ``bright``, ``dark``, ``rotate``, ``solve``, ``undo``, ``redo``, ``repeat``,
-            ``open``, ``load_lights``, ``save_lights``, ``screenshot``, ``quit``.
+            ``bright``, ``dark``, ``rotate``, ``solve``, ``cancel``, ``undo``, ``redo``,
+            ``repeat``, ``clear``, ``open``, ``load_lights``, ``save_lights``,
+            ``screenshot``, ``quit``.
         brush : QSpinBox
             Brush radius in pixels.
         lights_panel : LightsPanel
         last_error : str
             Text of the last error shown ("" if none).
+        last_result : SolveResult or None
+            Result of the last solve that finished (``None`` if it failed or was cancelled).
+        solve_finished : Signal(object)
+            Emitted on the GUI thread when a solve ends, with :attr:`last_result`.
         """
+
+        solve_finished = QtCore.Signal(object)
 
         def __init__(
             self,
@@ -224,8 +250,16 @@ if _QT_ERROR is None:
             self.modal_dialogs = modal_dialogs
             self.last_error = ""
             self.error_box = None
-            self._busy = False
+            self.last_result = None
             self.mesh_name = ""
+            # One worker thread for every solve: what a solve caches stays on one thread.
+            self._executor = ThreadPoolExecutor(max_workers=1, thread_name_prefix="crayon-solve")
+            self._cancel = threading.Event()
+            self._solve_title = ""
+            self._close_when_done = False
+            self._signals = _SolveSignals(self)
+            self._signals.progressed.connect(self._on_progress)
+            self._signals.finished.connect(self._on_solved)
             self.plotter = QtInteractor(
                 self, off_screen=False, auto_update=False
             )  # a window, even if pv.OFF_SCREEN
@@ -297,6 +331,13 @@ if _QT_ERROR is None:
                 shortcut="Ctrl+Return",
             )
             self._action(
+                "cancel",
+                "Cancel",
+                self.cancel_solve,
+                tip="Stop the running solve; the lights stay as they were (Esc)",
+                shortcut="Escape",
+            )
+            self._action(
                 "undo",
                 "Undo",
                 self.undo,
@@ -356,7 +397,7 @@ if _QT_ERROR is None:
             self.brush.valueChanged.connect(self._brush_changed)
             bar.addWidget(self.brush)
             bar.addSeparator()
-            for name in ("solve", "undo", "redo", "repeat", "clear"):
+            for name in ("solve", "cancel", "undo", "redo", "repeat", "clear"):
                 bar.addAction(self.actions[name])
             self.toolbar = bar
 
@@ -370,7 +411,7 @@ if _QT_ERROR is None:
             for name in ("undo", "redo", "repeat", "clear"):
                 edit.addAction(self.actions[name])
             lights = self.menuBar().addMenu("&Lights")
-            for name in ("rotate", "bright", "dark", "solve"):
+            for name in ("rotate", "bright", "dark", "solve", "cancel"):
                 lights.addAction(self.actions[name])
             show = QtGui.QAction("Show light glyphs", self, checkable=True, checked=True)
             show.toggled.connect(self.crayon.show_lights)
@@ -406,7 +447,7 @@ if _QT_ERROR is None:
             self._update_enabled()
 
         def _update_enabled(self) -> None:
-            d, busy = self.crayon.designer, self._busy or self.crayon.solving
+            d, busy = self.crayon.designer, self.busy
             has = d is not None
             pending = has and bool(d.pending_strokes)
             self.actions["solve"].setEnabled(pending and not busy)
@@ -416,6 +457,8 @@ if _QT_ERROR is None:
             self.actions["repeat"].setEnabled(has and not busy)
             for name in ("open", "load_lights", "save_lights", "bright", "dark", "rotate"):
                 self.actions[name].setEnabled(not busy)
+            self.actions["cancel"].setEnabled(busy and not self._cancel.is_set())
+            self.lights_panel.setEnabled(not busy)  # DOF switches: the solve reads them
 
         def _brush_changed(self, value: int) -> None:
             self.crayon.set_radius(float(value))
@@ -436,48 +479,112 @@ if _QT_ERROR is None:
             """Choose ``"bright"``, ``"dark"`` or ``None`` (rotate)."""
             self.crayon.set_pen(pen)
 
-        def solve(self, **options):
-            """Solve from the pending strokes with a live progress bar; returns the result.
+        @property
+        def busy(self) -> bool:
+            """Whether a solve is running (the component's state: one busy flag)."""
+            return self.crayon.solving
 
-            Errors (e.g. nothing painted) are shown in a dialog and give ``None``.
+        def solve(self, **options) -> bool:
+            """Start a solve from the pending strokes; returns whether it started.
+
+            The result arrives later (:attr:`solve_finished`, :attr:`last_result`); errors
+            (e.g. nothing painted) are shown in a dialog.
             """
-            if self._busy:
-                return None
-            opts = {**self.solve_options, **options}
-            self.progress.start()
-            self._update_enabled_busy(True)
+            return self._start("solve", "Solve", {**self.solve_options, **options})
+
+        def repeat_last(self) -> bool:
+            """Start applying the last solved input again (paper 5.3); see :meth:`solve`."""
+            return self._start("repeat", "Repeat last input", dict(self.solve_options))
+
+        def cancel_solve(self) -> None:
+            """Stop the running solve at its next progress report; the lights stay."""
+            if self.busy:
+                self._cancel.set()
+                self.progress.stage.setText("cancelling")
+                self._update_enabled()
+
+        def wait_for_solve(self, timeout_s: float = 120.0) -> bool:
+            """Run the event loop until the running solve has ended (scripts, tests)."""
+            loop = QtCore.QEventLoop()
+            self.solve_finished.connect(loop.quit)
+            QtCore.QTimer.singleShot(round(1000 * timeout_s), loop.quit)
+            if self.busy:
+                loop.exec()
+            self.solve_finished.disconnect(loop.quit)
+            return not self.busy
+
+        def solves_off_thread(self) -> bool:
+            """Whether solves run on the worker thread: yes unless a GPU backend may run.
+
+            A GPU backend's GL context belongs to the thread that created it, so solves that
+            may use one stay on the GUI thread, with the progress bar painted directly.
+            """
+            from .backends import GPU_CROSSOVER_VERTICES
+
+            d = self.designer
+            return d.backend == "numpy" or (
+                d.backend == "auto" and d.prepared.n_points < GPU_CROSSOVER_VERTICES
+            )
+
+        def _start(self, what: str, title: str, options: dict) -> bool:
+            if self.busy:
+                return False
+            off_thread = self.solves_off_thread()
+            progress = self._progress_from_worker if off_thread else self._progress_here
+            self._cancel.clear()
             try:
-                result = self.crayon.solve(progress=self.progress, **opts)
+                job = self.crayon.begin_solve(what, progress=progress, **options)
             except CrayonError as exc:
-                self.show_error("Solve", str(exc))
-                return None
-            finally:
-                self.progress.stop()
-                self._update_enabled_busy(False)
-            if result.warnings:
+                self.show_error(title, str(exc))
+                return False
+            self._solve_title = title
+            self.progress.start()
+            if off_thread:
+                self._executor.submit(self._run, job)
+            else:
+                self._run(job)
+            return True
+
+        def _run(self, job) -> None:
+            """Run ``job`` and send its outcome to the GUI thread (a queued signal)."""
+            try:
+                result = job()
+            except Exception as exc:  # noqa: BLE001 - every outcome must end the busy state
+                self._signals.finished.emit(None, exc)
+            else:
+                self._signals.finished.emit(result, None)
+
+        def _progress_from_worker(self, stage: str, fraction: float) -> None:
+            if self._cancel.is_set():
+                raise SolveCancelled("solve cancelled")
+            self._signals.progressed.emit(stage, float(fraction))
+
+        def _progress_here(self, stage: str, fraction: float) -> None:
+            self.progress(stage, fraction)
+            self.progress.repaint()
+
+        def _on_progress(self, stage: str, fraction: float) -> None:
+            if self.busy and not self._cancel.is_set():
+                self.progress(stage, fraction)
+
+        def _on_solved(self, result, error) -> None:
+            self.progress.stop()
+            self.last_result = self.crayon.end_solve(result)
+            if isinstance(error, SolveCancelled):
+                self.statusBar().showMessage("solve cancelled: the lights are as they were")
+            elif isinstance(error, CrayonError):
+                self.show_error(self._solve_title, str(error))
+            elif error is not None:
+                log.error("solve failed", exc_info=error)
+                self.show_error(self._solve_title, f"{type(error).__name__}: {error}")
+            elif result.warnings:
                 self.statusBar().showMessage(
                     f"{self.crayon.message}; " + "; ".join(result.warnings)
                 )
-            return result
-
-        def repeat_last(self):
-            """Apply the last solved input again (paper 5.3); returns the result or ``None``."""
-            if self._busy:
-                return None
-            self.progress.start()
-            self._update_enabled_busy(True)
-            try:
-                return self.crayon.repeat_last(progress=self.progress, **self.solve_options)
-            except CrayonError as exc:
-                self.show_error("Repeat last input", str(exc))
-                return None
-            finally:
-                self.progress.stop()
-                self._update_enabled_busy(False)
-
-        def _update_enabled_busy(self, busy: bool) -> None:
-            self._busy = busy
             self._update_enabled()
+            self.solve_finished.emit(self.last_result)
+            if self._close_when_done:
+                QtCore.QTimer.singleShot(0, self.close)
 
         def undo(self) -> bool:
             return bool(self.crayon.undo())
@@ -597,11 +704,15 @@ if _QT_ERROR is None:
 
             The deletion is Qt's (``deleteLater``), not Python's garbage collector: a
             collector-driven destruction of a pyvistaqt widget calls into Python slots the
-            collector has already cleared and crashes.
+            collector has already cleared and crashes. A running solve is cancelled first and
+            the window closes when it has ended.
             """
-            if self._busy:
+            if self.busy:
+                self._close_when_done = True
+                self.cancel_solve()
                 event.ignore()
                 return
+            self._executor.shutdown(wait=True)
             self.crayon.remove_listener(self._on_crayon)
             self.plotter.close()
             super().closeEvent(event)

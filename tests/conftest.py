@@ -9,8 +9,6 @@ import numpy as np
 import pytest
 import pyvista as pv
 
-from tests.xvfb import xvfb_display  # noqa: F401  (session X display for the Qt viewer tests)
-
 pv.OFF_SCREEN = True
 ROOT = Path(__file__).resolve().parents[1]
 MESH_DIR = Path(os.environ.get("CRAYON_TEST_MESHES", ROOT.parent / "shared" / "meshes"))
@@ -49,6 +47,43 @@ def plotter():
     p.disable_anti_aliasing()
     yield p
     p.close()
+
+
+@pytest.hookimpl(trylast=True)  # after pytest-xvfb's own pytest_configure started the server
+def pytest_configure(config):
+    """Keep pytest-xvfb's display for the Qt tests only: with ``DISPLAY`` set, VTK's offscreen
+    windows would go through X instead of EGL for every other test too."""
+    plugin = config.pluginmanager.get_plugin("xvfb")
+    server = getattr(plugin, "xvfb_instance", None)
+    if server is not None and server.display is not None:
+        os.environ.pop("DISPLAY", None)
+
+
+@pytest.fixture(scope="session")
+def xvfb_display(request):
+    """The X display of the Qt viewer tests: pytest-xvfb's Xvfb, else an existing ``DISPLAY``.
+
+    ``QT_QPA_PLATFORM=offscreen`` cannot create an OpenGL context, so these tests need an X
+    server. Without one they are skipped, except under ``CI=true`` where no Xvfb is a failure.
+    Request it before ``qtbot``/``qapp`` so the QApplication opens on that display.
+    """
+    server = (
+        request.getfixturevalue("xvfb") if request.config.pluginmanager.has_plugin("xvfb") else None
+    )
+    saved = {k: os.environ.get(k) for k in ("DISPLAY", "QT_QPA_PLATFORM")}
+    if server is not None:
+        os.environ["DISPLAY"] = f":{server.display}"
+    elif os.environ.get("CI", "").lower() == "true":
+        pytest.fail("no Xvfb (pytest-xvfb off or Xvfb missing); CI=true requires the Qt tests")
+    elif not os.environ.get("DISPLAY"):
+        pytest.skip("no X display: install Xvfb (Debian package xvfb) and pytest-xvfb")
+    os.environ["QT_QPA_PLATFORM"] = "xcb"
+    yield os.environ["DISPLAY"]
+    for key, value in saved.items():
+        if value is None:
+            os.environ.pop(key, None)
+        else:
+            os.environ[key] = value
 
 
 @pytest.fixture

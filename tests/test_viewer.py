@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import gc
 import shutil
+import threading
 
 import numpy as np
 import pytest
@@ -80,6 +81,14 @@ def _drag(widget, points):
     QTest.mouseRelease(widget, LEFT, NOMOD, points[-1])
 
 
+def _trigger_and_wait(win, name):
+    """Trigger a solving action and run the event loop until its solve has ended."""
+    win.actions[name].trigger()
+    assert win.busy or win.last_result is not None
+    assert win.wait_for_solve(timeout_s=120)
+    assert not win.busy and win.actions["solve"].isEnabled() is bool(win.designer.pending_strokes)
+
+
 def _paint_and_solve(win, pen):
     before = _probe(win)
     lights0 = win.designer.lights
@@ -89,7 +98,7 @@ def _paint_and_solve(win, pen):
     strokes = win.designer.pending_strokes
     assert len(strokes) == 1 and strokes[0].pen == pen
     assert win.actions["solve"].isEnabled()
-    win.actions["solve"].trigger()
+    _trigger_and_wait(win, "solve")
     assert win.designer.pending_strokes == []
     after = _probe(win)
     ids = strokes[0].ids
@@ -133,10 +142,100 @@ def test_undo_restores_previous_lights_and_redo_reapplies(viewer):
     assert len(viewer.lights_panel.dof_boxes) == len(lights0)
     viewer.actions["redo"].trigger()
     assert viewer.designer.lights == solved
-    viewer.actions["repeat"].trigger()  # the same strokes again, from the solved lights
+    _trigger_and_wait(viewer, "repeat")  # the same strokes again, from the solved lights
     assert viewer.designer.lights != solved and viewer.designer.can_undo
     viewer.actions["undo"].trigger()
     assert viewer.designer.lights == solved
+
+
+#: A solve that runs for minutes unless cancelled (paper method, no convergence test).
+ENDLESS = {"method": "paper", "max_iter": 1_000_000, "cg_gtol": 0.0, "n_other": 20_000}
+
+
+def test_solve_runs_on_a_worker_thread_and_the_window_stays_live(viewer, monkeypatch, qtbot):
+    d = viewer.designer
+    viewer.actions["bright"].trigger()
+    _drag(viewer.plotter, _qt_stroke(viewer, _probe(viewer)))
+    threads, pumped, ticks = [], [], []
+    solve = d.solve
+
+    def spy(**options):
+        threads.append(threading.get_ident())
+        return solve(**options)
+
+    monkeypatch.setattr(d, "solve", spy)
+    process_events = QtCore.QCoreApplication.processEvents
+    monkeypatch.setattr(
+        QtCore.QCoreApplication,
+        "processEvents",
+        staticmethod(lambda *a: pumped.append(threading.get_ident()) or process_events(*a)),
+    )
+    timer = QtCore.QTimer()
+    timer.timeout.connect(lambda: ticks.append(viewer.busy))
+    timer.start(5)
+    assert viewer.solve(**ENDLESS)
+    # busy: one state, in the component; editing is refused, Cancel is offered
+    assert viewer.busy and viewer.crayon.solving
+    assert not viewer.actions["solve"].isEnabled() and not viewer.actions["undo"].isEnabled()
+    assert viewer.actions["cancel"].isEnabled() and not viewer.lights_panel.isEnabled()
+    assert viewer.solve() is False  # no second solve
+    qtbot.waitUntil(lambda: len(viewer.progress.stages_seen) >= 3, timeout=60_000)
+    with pytest.raises(cv.CrayonError):
+        viewer.crayon.undo()
+    viewer.actions["cancel"].trigger()
+    assert viewer.wait_for_solve(timeout_s=60)
+    timer.stop()
+    assert threads and threads[0] != threading.get_ident()  # the solve ran off the GUI thread
+    assert sum(ticks) >= 3  # the GUI's own timer ran while the solve was going
+    assert set(pumped) <= {threading.get_ident()}
+
+
+def test_cancel_stops_a_long_solve_and_keeps_lights_and_history(viewer, qtbot):
+    d = viewer.designer
+    viewer.actions["dark"].trigger()
+    _drag(viewer.plotter, _qt_stroke(viewer, _probe(viewer)))
+    strokes, lights = d.pending_strokes, d.lights
+    undo, redo = d.can_undo, d.can_redo
+    scene = [cv.Spotlight.from_vtk(light) for light in viewer.plotter.renderer.lights]
+    assert viewer.solve(**ENDLESS)
+    qtbot.waitUntil(lambda: len(viewer.progress.stages_seen) >= 3, timeout=60_000)
+    stage = viewer.progress.stages_seen[-1][0]
+    viewer.actions["cancel"].trigger()
+    assert not viewer.actions["cancel"].isEnabled()  # cancelling, once
+    assert viewer.wait_for_solve(timeout_s=60)
+    print(f"cancelled in stage {stage!r}; {len(viewer.progress.stages_seen)} progress reports")
+    assert viewer.last_result is None and "cancelled" in viewer.statusBar().currentMessage()
+    assert viewer.last_error == ""  # a cancel is not an error
+    assert d.lights == lights and d.pending_strokes == strokes
+    assert (d.can_undo, d.can_redo) == (undo, redo)
+    assert [cv.Spotlight.from_vtk(light) for light in viewer.plotter.renderer.lights] == scene
+    assert len(viewer.crayon.light_glyphs) == len(lights)
+    assert d.undo() and not d.can_undo  # the history is one step deep, as before
+    d.redo()
+    # the viewer works on: the same strokes solve normally afterwards
+    assert viewer.actions["solve"].isEnabled()
+    _trigger_and_wait(viewer, "solve")
+    assert viewer.last_result is not None and d.lights != lights and d.pending_strokes == []
+
+
+def test_closing_during_a_solve_cancels_it_then_closes(xvfb_display, qtbot):
+    from crayon_vtk.viewer import CrayonViewer
+
+    win = CrayonViewer(
+        mesh_path("pelvis_left_vhf.ply"), designer_options={"backend": "numpy"}, modal_dialogs=False
+    )
+    win.show()
+    qtbot.waitExposed(win)
+    d = win.designer
+    d.paint(np.arange(0, 4000, 7), pen="bright")
+    lights = d.lights
+    assert win.solve(**ENDLESS)
+    qtbot.waitUntil(lambda: len(win.progress.stages_seen) >= 2, timeout=60_000)
+    win.close()  # refused for now: the solve is cancelled first
+    assert win.busy or win.isVisible()
+    qtbot.waitUntil(lambda: not win.isVisible(), timeout=60_000)
+    assert d.lights == lights and win.crayon.designer is None
+    QtCore.QCoreApplication.sendPostedEvents(None, QtCore.QEvent.Type.DeferredDelete)
 
 
 def test_rotate_without_pen_moves_camera_and_makes_no_stroke(viewer):
