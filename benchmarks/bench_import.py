@@ -1,11 +1,12 @@
 """Import cost of the plugin: ``import crayon_vtk`` and the first ``plotter.crayon`` access.
 
-Run: ``python -m benchmarks.bench_import [--src DIR] [--repeat N] [--label TEXT]``; prints a
-markdown section (append it to benchmarks/results/import.md). Each measurement runs in a fresh
-interpreter started in ``--src`` (default: this checkout), so its ``crayon_vtk`` is the one
-imported. Reported per case, as medians over ``--repeat`` runs: wall time of the step, modules
-it added to ``sys.modules`` (all, ``scipy.*``, ``vtkmodules.*``, Qt), and from one
-``python -X importtime`` run the chain of imports through which scipy first arrived.
+Run: ``python -m benchmarks.bench_import [--src LABEL=DIR ...] [--repeat N]``; prints a
+markdown table (benchmarks/results/import.md keeps one). Each measurement runs in a fresh
+interpreter started in DIR (default: this checkout), so its ``crayon_vtk`` is the one imported;
+runs of the checkouts alternate, and times are medians over ``--repeat`` runs with the ratio to
+the first checkout. Reported per step: wall time, modules it added to ``sys.modules`` (all,
+``scipy.*``, ``vtkmodules.*``, Qt), and from one ``python -X importtime`` run the chain of
+imports through which scipy arrived.
 """
 
 from __future__ import annotations
@@ -91,30 +92,37 @@ def scipy_chains(importtime_log: str) -> list[str]:
 
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--src", type=Path, default=ROOT, help="checkout to measure")
+    parser.add_argument(
+        "--src",
+        action="append",
+        metavar="LABEL=DIR",
+        help="a checkout to measure (repeatable; runs are interleaved so load noise is shared)",
+    )
     parser.add_argument("--repeat", type=int, default=5)
-    parser.add_argument("--label", default="")
     args = parser.parse_args(argv)
-    lines = [f"### {args.label or args.src}", ""]
-    lines += ["| step | median s | modules | scipy | vtkmodules | Qt |", "|---" * 6 + "|"]
-    chains = {}
+    sources = dict(item.split("=", 1) for item in (args.src or [f"this checkout={ROOT}"]))
+    lines = ["| checkout | step | median s | modules | scipy | vtkmodules | Qt |"]
+    lines.append("|---" * 7 + "|")
+    notes = []
     for name, (setup, step) in CASES.items():
-        runs = [_run(args.src, setup, step)[0] for _ in range(args.repeat)]
-        med = statistics.median(r["seconds"] for r in runs)
-        r = runs[0]
-        lines.append(
-            f"| {name} | {med:.3f} | {r['modules']} | {r['scipy']} | {r['vtkmodules']} "
-            f"| {r['qt']} |"
-        )
-        chains[name] = (scipy_chains(_run(args.src, setup, step, importtime=True)[1]), r["crayon"])
-    lines.append("")
-    for name, (found, crayon) in chains.items():
-        lines.append(f"{name}: crayon_vtk modules imported: {', '.join(crayon) or 'none'}")
-        lines.append("")
-        lines.append(f"{name}: scipy imported via (-X importtime)")
-        lines += [f"- `{c}`" for c in found] or ["- not imported"]
-        lines.append("")
-    print("\n".join(lines))
+        runs = {label: [] for label in sources}
+        for _ in range(args.repeat):
+            for label, src in sources.items():
+                runs[label].append(_run(Path(src), setup, step)[0])
+        base = statistics.median(r["seconds"] for r in runs[next(iter(sources))])
+        for label, src in sources.items():
+            med = statistics.median(r["seconds"] for r in runs[label])
+            r = runs[label][0]
+            lines.append(
+                f"| {label} | {name} | {med:.3f} ({med / base:.2f}x) | {r['modules']} "
+                f"| {r['scipy']} | {r['vtkmodules']} | {r['qt']} |"
+            )
+            chains = scipy_chains(_run(Path(src), setup, step, importtime=True)[1])
+            notes.append(f"{label}, {name}: crayon_vtk modules: {', '.join(r['crayon'])}")
+            notes.append("")
+            notes += [f"- scipy via `{c}`" for c in chains] or ["- scipy not imported"]
+            notes.append("")
+    print("\n".join(lines + [""] + notes))
     return 0
 
 
