@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import gc
+import os
 import shutil
 import threading
 
@@ -231,11 +232,39 @@ def test_closing_during_a_solve_cancels_it_then_closes(xvfb_display, qtbot):
     lights = d.lights
     assert win.solve(**ENDLESS)
     qtbot.waitUntil(lambda: len(win.progress.stages_seen) >= 2, timeout=60_000)
+    crayon = win.crayon  # a Python object: outlives the window Qt deletes on close
     win.close()  # refused for now: the solve is cancelled first
-    assert win.busy or win.isVisible()
-    qtbot.waitUntil(lambda: not win.isVisible(), timeout=60_000)
-    assert d.lights == lights and win.crayon.designer is None
+    assert crayon.solving and win.isVisible()
+    qtbot.waitUntil(lambda: crayon.designer is None, timeout=60_000)  # closed: plotter.close()
+    assert d.lights == lights and not crayon.solving
     QtCore.QCoreApplication.sendPostedEvents(None, QtCore.QEvent.Type.DeferredDelete)
+
+
+def test_gpu_backend_solves_stay_on_the_gui_thread(xvfb_display, qtbot, monkeypatch):
+    from crayon_vtk.viewer import CrayonViewer
+
+    win = CrayonViewer(
+        mesh_path("pelvis_left_vhf.ply"), designer_options={"backend": "gpu"}, modal_dialogs=False
+    )
+    try:
+        assert not win.solves_off_thread()  # the GL context belongs to the thread that made it
+        d = win.designer
+        d.paint(np.arange(0, 4000, 7), pen="bright")
+        threads, solve = [], d.solve
+        monkeypatch.setattr(
+            d, "solve", lambda **o: threads.append(threading.get_ident()) or solve(**o)
+        )
+        assert win.solve(max_iter=10, n_other=500)  # short: the thread is the point here
+        assert not win.busy  # done before solve() returned: no event loop ran in between
+        if win.last_result is None and "OpenGL" in win.last_error:
+            unavailable = f"no GPU backend here: {win.last_error}"
+            if os.environ.get("CI", "").lower() == "true":
+                pytest.fail(unavailable)
+            pytest.skip(unavailable)
+        assert threads == [threading.get_ident()]
+        assert win.last_result.backend == "gpu" and win.progress.stages_seen[-1][0] == "done"
+    finally:
+        _close(win)
 
 
 def test_rotate_without_pen_moves_camera_and_makes_no_stroke(viewer):
