@@ -230,6 +230,8 @@ class CrayonComponent:
         """
         from .designer import LightDesigner
 
+        if self.solving:
+            raise InvalidArgumentError("cannot start a session while a solve is running")
         if isinstance(mesh, LightDesigner):
             if designer_options:
                 raise InvalidArgumentError("designer options cannot be given with a LightDesigner")

@@ -59,6 +59,13 @@ def pytest_configure(config):
         os.environ.pop("DISPLAY", None)
 
 
+def pytest_unconfigure(config):
+    """Give pytest-xvfb its ``DISPLAY`` back before it stops the server (it restores it)."""
+    server = getattr(config.pluginmanager.get_plugin("xvfb"), "xvfb_instance", None)
+    if server is not None and server.display is not None:
+        os.environ["DISPLAY"] = f":{server.display}"
+
+
 @pytest.fixture(scope="session")
 def xvfb_display(request):
     """The X display of the Qt viewer tests: pytest-xvfb's Xvfb, else an existing ``DISPLAY``.
