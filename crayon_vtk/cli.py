@@ -1,4 +1,4 @@
-"""Command line: ``crayon-vtk demo`` and ``crayon-vtk view MESH``."""
+"""Command line: ``crayon-vtk demo``, ``crayon-vtk view MESH`` and ``crayon-vtk serve MESH``."""
 
 from __future__ import annotations
 
@@ -23,10 +23,13 @@ def main(argv=None) -> int:
     )
     view = sub.add_parser("view", help="open the Qt viewer (needs the 'qt' extra and a display)")
     view.add_argument("mesh", nargs="?", help="mesh file (default: the embedded frog skeleton)")
+    _add_serve(sub)
     args = parser.parse_args(argv)
     from .errors import CrayonError
 
     try:
+        if args.command == "serve":
+            return _run_serve(args)
         if args.command == "demo":
             from .demo import run_demo
 
@@ -38,6 +41,21 @@ def main(argv=None) -> int:
     except CrayonError as exc:
         print(f"crayon-vtk: {exc}", file=sys.stderr)
         return 2
+
+
+def _add_serve(sub) -> None:
+    serve = sub.add_parser(
+        "serve", help="paint in the browser: a page on this machine (needs the 'web' extra)"
+    )
+    serve.add_argument("mesh", help="mesh file")
+    serve.add_argument("--host", default="127.0.0.1", help="interface (default: 127.0.0.1)")
+    serve.add_argument("--port", type=int, default=0, help="port (default: a free one)")
+
+
+def _run_serve(args) -> int:
+    from .web import main as serve_main
+
+    return serve_main(args.mesh, host=args.host, port=args.port)
 
 
 if __name__ == "__main__":
