@@ -332,7 +332,7 @@ def serve(mesh, *, host="127.0.0.1", port=0, ready=None, **designer_options) -> 
     **designer_options
         Passed to ``plotter.crayon.enable``.
     """
-    plotter = pv.Plotter(off_screen=True)
+    plotter = pv.Plotter(off_screen=True, theme=pv.themes.DarkTheme())  # the model stands out
     app = build_app(plotter, mesh, **designer_options)
 
     def on_ready(**_):
