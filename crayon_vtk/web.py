@@ -169,6 +169,7 @@ class CrayonWebApp:
         )
         state.trame__title = "crayon-vtk"
         state.radius = crayon.radius_px
+        state.keys = crayon.help_text
         crayon.add_listener(lambda _event: self.refresh())
 
         def pen(name):
@@ -232,6 +233,11 @@ class CrayonWebApp:
                             subtitle=("light.subtitle",),
                         )
                     v3.VCardText("{{ status }}", id="crayon-status", style="white-space: pre")
+                    v3.VCardText(
+                        "{{ keys }}",
+                        classes="text-caption text-medium-emphasis",
+                        style="white-space: pre",
+                    )
         self.layout = layout
         self.refresh()
 
@@ -291,7 +297,7 @@ def build_app(plotter, mesh=None, *, name=None, view_size=VIEW_SIZE, **designer_
     view_size : (2,) int
         Size of the view on the page in CSS pixels.
     **designer_options
-        Passed to ``plotter.crayon.enable``.
+        Passed to ``plotter.crayon.enable`` (``show_help``, ``show_status``, ``lights``, ...).
 
     Returns
     -------
@@ -333,7 +339,8 @@ def serve(mesh, *, host="127.0.0.1", port=0, ready=None, **designer_options) -> 
         Passed to ``plotter.crayon.enable``.
     """
     plotter = pv.Plotter(off_screen=True, theme=pv.themes.DarkTheme())  # the model stands out
-    app = build_app(plotter, mesh, **designer_options)
+    # the page lists the keys and the status itself, beside the view
+    app = build_app(plotter, mesh, show_help=False, show_status=False, **designer_options)
 
     def on_ready(**_):
         print(f"crayon-vtk: serving on http://{host}:{app.server.port}/", flush=True)
@@ -383,14 +390,45 @@ def show(plotter, *, mode="server", width=None, height=None):
         )
     _require_trame()
     from IPython.display import IFrame
-    from trame_pyvista.jupyter import elegantly_launch
 
     size = (width or VIEW_SIZE[0], height or VIEW_SIZE[1])
     app = build_app(plotter, view_size=size)
-    elegantly_launch(app.server)
+    _launch_in_kernel(app.server)
     frame = IFrame(f"http://127.0.0.1:{app.server.port}/", size[0] + 340, size[1] + 100)
     frame.app = app
     return frame
+
+
+def _launch_in_kernel(server) -> None:
+    """Start ``server`` as a task of the kernel's running event loop and wait until it listens."""
+    import asyncio
+    import threading
+
+    try:
+        asyncio.get_running_loop()
+    except RuntimeError:
+        raise WebRenderingError(
+            "show() runs in a notebook kernel; in a script use crayon_vtk.web.serve"
+        ) from None
+    if threading.current_thread() is not threading.main_thread():
+        raise WebRenderingError("show() must run on the kernel's main thread")
+    import nest_asyncio2
+
+    nest_asyncio2.apply()  # the cell runs inside the loop; waiting for the server needs nesting
+
+    async def start():
+        server.start(
+            exec_mode="task",
+            host="127.0.0.1",
+            port=0,
+            open_browser=False,
+            show_connection_info=False,
+            disable_logging=True,
+            timeout=0,
+        )
+        await server.ready
+
+    asyncio.run(start())
 
 
 def main(mesh, host="127.0.0.1", port=0) -> int:

@@ -87,18 +87,17 @@ def driver():
     shutil.rmtree(profile, ignore_errors=True)
 
 
-def _grey(png: bytes) -> np.ndarray:
-    """(h, w) float grey levels 0..255 of a PNG screenshot."""
-    import matplotlib.image as mpimg
-
-    rgb = mpimg.imread(io.BytesIO(png), format="png")[..., :3]
-    return rgb.mean(axis=2) * 255.0
-
-
 def _rgb(png: bytes) -> np.ndarray:
+    """(h, w, 3) float levels 0..255 of a PNG screenshot."""
     import matplotlib.image as mpimg
 
     return mpimg.imread(io.BytesIO(png), format="png")[..., :3] * 255.0
+
+
+def _model_mask(rgb, background) -> np.ndarray:
+    """(h, w) bool: the grey model, not the background nor the yellow glyphs or orange marks."""
+    grey = np.ptp(rgb, axis=2) < 40
+    return grey & (np.abs(rgb.mean(axis=2) - background) > 12)
 
 
 def test_paint_solve_keys_and_cursor_in_chromium(server, driver):
@@ -111,7 +110,7 @@ def test_paint_solve_keys_and_cursor_in_chromium(server, driver):
     t0 = time.monotonic()
     driver.get(server)
     view = wait.until(lambda d: d.find_element(By.ID, "crayon-view"))
-    wait.until(lambda d: view.find_elements(By.CSS_SELECTOR, "img[src^='blob:']"))
+    wait.until(lambda d: view.find_elements(By.CSS_SELECTOR, "img[src^='blob:']"), "no first image")
     timings = {"page_to_first_image_s": time.monotonic() - t0}
     status = driver.find_element(By.ID, "crayon-status")
     time.sleep(0.5)  # let the first still frame replace the first interactive one
@@ -124,11 +123,12 @@ def test_paint_solve_keys_and_cursor_in_chromium(server, driver):
         return int(round(x - w / 2)), int(round(y - h / 2))
 
     def wait_status(prefix):
-        wait.until(lambda d: status.text.startswith(prefix))
+        wait.until(lambda d: status.text.startswith(prefix), f"status never {prefix!r}")
 
-    before = _grey(shot())
+    before_rgb = _rgb(shot())
+    before = before_rgb.mean(axis=2)
     background = np.median(np.concatenate([before[:5].ravel(), before[-5:].ravel()]))
-    model = np.abs(before - background) > 12
+    model = _model_mask(before_rgb, background)
     rows, cols = np.nonzero(model)
     assert model.mean() > 0.05, "the model is not on the page"
     cy = int(np.median(rows))
@@ -137,20 +137,24 @@ def test_paint_solve_keys_and_cursor_in_chromium(server, driver):
 
     driver.find_element(By.ID, "crayon-bright").click()
     wait_status("")
-    wait.until(lambda d: "pen: bright" in status.text)
+    wait.until(lambda d: "pen: bright" in status.text, "Bright not applied")
 
     # the brush cursor follows the pointer (no button down), on the background left of the model
     hx, hy = max(40, cols.min() - 60), cy
     ActionChains(driver).move_to_element_with_offset(view, *at(hx, hy)).perform()
-    time.sleep(0.6)
-    hover_png = shot()
-    rgb = _rgb(hover_png)
-    orange = (rgb[..., 0] > 140) & (rgb[..., 0] - rgb[..., 2] > 70)  # JPEG blurs the thin ring
-    orows, ocols = np.nonzero(orange)
-    r = np.hypot(ocols - hx, orows - hy)
-    near = r < 30
-    assert near.sum() > 15, "no brush cursor under the pointer"
-    assert np.median(r[near]) == pytest.approx(10, abs=2.5)  # the 10 px default brush
+
+    def ring_radii():
+        rgb = _rgb(shot())
+        orange = (rgb[..., 0] > 140) & (rgb[..., 0] - rgb[..., 2] > 70)  # JPEG blurs the ring
+        orows, ocols = np.nonzero(orange)
+        r = np.hypot(ocols - hx, orows - hy)
+        r = r[r < 30]
+        return [r] if len(r) > 15 else None  # a list: WebDriverWait tests its truth
+
+    (near,) = WebDriverWait(driver, 30, poll_frequency=0.2).until(
+        lambda d: ring_radii(), "no brush cursor under the pointer"
+    )
+    assert np.median(near) == pytest.approx(10, abs=2.5)  # the 10 px default brush
 
     chain = ActionChains(driver, duration=50)
     chain.move_to_element_with_offset(view, *at(x0, cy)).click_and_hold()
@@ -159,7 +163,7 @@ def test_paint_solve_keys_and_cursor_in_chromium(server, driver):
         chain.move_by_offset(int(round((x1 - x0) / steps)), 0)
     chain.release().perform()
     t_up = time.monotonic()
-    wait.until(lambda d: "1 pending" in status.text)
+    wait.until(lambda d: "1 pending" in status.text, "no stroke recorded")
     timings["pointer_up_to_status_s"] = time.monotonic() - t_up
 
     t_solve = time.monotonic()
@@ -168,25 +172,37 @@ def test_paint_solve_keys_and_cursor_in_chromium(server, driver):
     timings["solve_click_to_status_s"] = time.monotonic() - t_solve
     time.sleep(0.8)  # the still frame after the solve
     after_png = shot()
-    after = _grey(after_png)
+    ARTIFACTS.mkdir(parents=True, exist_ok=True)
+    driver.save_screenshot(str(ARTIFACTS / "web_page.png"))  # the README's docs/web.png
+    after_rgb = _rgb(after_png)
+    after = after_rgb.mean(axis=2)
 
     band = np.zeros_like(model)
     band[cy - 6 : cy + 7, int(x0) : int(x1)] = True
     rows_far = rows[rows > cy + 0.6 * (rows.max() - cy)]
     far = np.zeros_like(model)
     far[rows_far.min() :, :] = True
-    keep = model & (np.abs(after - background) > 12)
+    model_after = _model_mask(after_rgb, background)
+    keep = model & model_after
     gain_band = float((after - before)[band & keep].mean())
     gain_far = float((after - before)[far & keep].mean())
-    model_after = np.abs(after - background) > 12
     iou = float((model & model_after).sum() / (model | model_after).sum())
+    rows_after, cols_after = np.nonzero(model_after)
+    bbox_shift = float(
+        np.abs(
+            np.subtract(
+                [rows.min(), rows.max(), cols.min(), cols.max()],
+                [rows_after.min(), rows_after.max(), cols_after.min(), cols_after.max()],
+            )
+        ).max()
+    )
     lights = driver.find_elements(By.CSS_SELECTOR, "#crayon-lights .v-list-item")
 
     # keyboard: a second stroke, Enter solves, u undoes
     chain = ActionChains(driver, duration=50)
     chain.move_to_element_with_offset(view, *at(x0, cy - 25)).click_and_hold()
     chain.move_by_offset(int(x1 - x0), 0).release().perform()
-    wait.until(lambda d: "1 pending" in status.text)
+    wait.until(lambda d: "1 pending" in status.text, "no stroke recorded")
     ActionChains(driver).send_keys(Keys.ENTER).perform()
     wait_status("solved")
     solved_text = status.text
@@ -194,13 +210,12 @@ def test_paint_solve_keys_and_cursor_in_chromium(server, driver):
     wait_status("undo")
     undo_text = status.text
 
-    ARTIFACTS.mkdir(parents=True, exist_ok=True)
-    driver.save_screenshot(str(ARTIFACTS / "web_page.png"))
     result = {
         **timings,
         "gain_band": gain_band,
         "gain_far": gain_far,
         "silhouette_iou": iou,
+        "silhouette_bbox_shift_px": bbox_shift,
         "lights_listed": len(lights),
         "solved": solved_text,
         "undo": undo_text,
@@ -209,5 +224,5 @@ def test_paint_solve_keys_and_cursor_in_chromium(server, driver):
     print(json.dumps(result))
 
     assert gain_band - gain_far >= 10, result
-    assert iou > 0.98, result
+    assert iou > 0.97 and bbox_shift <= 2, result  # the camera did not move
     assert len(lights) >= 1
