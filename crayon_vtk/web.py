@@ -15,13 +15,21 @@ Examples
 --------
 >>> import pyvista as pv
 >>> from crayon_vtk.web import build_app, press_event
->>> p = pv.Plotter(off_screen=True, window_size=(300, 300))
->>> app = build_app(p, pv.Sphere(theta_resolution=40, phi_resolution=40), name="doctest")
+>>> p = pv.Plotter(off_screen=True)
+>>> app = build_app(p, pv.Sphere(theta_resolution=40, phi_resolution=40), view_size=(300, 300))
 >>> p.crayon.set_pen("bright", radius_px=12)
->>> for e in press_event("KeyDown", key="Enter"), press_event("KeyPress", key="Enter"):
-...     app.adapter.on_interaction("doctest", e)
->>> app.state.status.startswith("solve")  # one solve, not two; no strokes yet
-True
+>>> at = dict(y=150, w=300, h=300)
+>>> drag = [press_event("LeftButtonPress", x=130, **at)]
+>>> drag += [press_event("MouseMove", x=x, **at) for x in range(135, 175, 5)]
+>>> drag += [press_event("LeftButtonRelease", x=170, **at)]
+>>> for e in drag:
+...     app.adapter.on_interaction("crayon", e)
+>>> len(p.crayon.designer.pending_strokes)
+1
+>>> for kind in ("KeyDown", "KeyPress", "KeyUp"):  # one press of Enter as the page sends it
+...     app.adapter.on_interaction("crayon", press_event(kind, key="Enter"))
+>>> app.state.status.split(":")[0], len(p.crayon.designer.pending_strokes)
+('solved', 0)
 >>> p.close()
 """
 

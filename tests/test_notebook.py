@@ -8,9 +8,13 @@ import pytest
 from .conftest import ROOT
 from .test_web_browser import driver  # noqa: F401  (fixture)
 
-pytest.importorskip("trame_rca", reason="needs the web extra")
-jupyter_client = pytest.importorskip("jupyter_client", reason="needs jupyter_client")
-pytest.importorskip("ipykernel", reason="needs ipykernel")
+if os.environ.get("CI", "").lower() != "true":  # under CI a missing web extra fails collection
+    pytest.importorskip("trame_rca", reason="needs the web extra")
+    pytest.importorskip("jupyter_client", reason="needs jupyter_client")
+    pytest.importorskip("ipykernel", reason="needs ipykernel")
+import ipykernel  # noqa: E402, F401
+import jupyter_client  # noqa: E402, F401
+import trame_rca  # noqa: E402, F401
 
 
 @pytest.fixture(scope="module")

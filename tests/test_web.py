@@ -1,9 +1,12 @@
 """The crayon page without a browser: trame-rca's events through VTK's remote adapter."""
 
+import os
+
 import numpy as np
 import pytest
 
-pytest.importorskip("trame_rca", reason="needs the web extra")
+if os.environ.get("CI", "").lower() != "true":  # under CI a missing web extra fails collection
+    pytest.importorskip("trame_rca", reason="needs the web extra")
 
 import pyvista as pv  # noqa: E402
 

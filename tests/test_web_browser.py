@@ -16,7 +16,8 @@ import pytest
 
 from .conftest import ARTIFACTS, ROOT, mesh_path
 
-pytest.importorskip("trame_rca", reason="needs the web extra")
+if os.environ.get("CI", "").lower() != "true":  # under CI a missing web extra fails collection
+    pytest.importorskip("trame_rca", reason="needs the web extra")
 
 CHROMIUM, CHROMEDRIVER = "/usr/bin/chromium", "/usr/bin/chromedriver"
 FLAGS = (
