@@ -97,7 +97,7 @@ def _rgb(png: bytes) -> np.ndarray:
 
 def _model_mask(rgb, background) -> np.ndarray:
     """(h, w) bool: the grey model, not the background nor the yellow glyphs or orange marks."""
-    grey = np.ptp(rgb, axis=2) < 40
+    grey = np.ptp(rgb, axis=2) < 0.2 * rgb.max(axis=2) + 8  # also drops glyph and mark edges
     return grey & (np.abs(rgb.mean(axis=2) - background) > 12)
 
 
@@ -188,15 +188,8 @@ def test_paint_solve_keys_and_cursor_in_chromium(server, driver):
     gain_band = float((after - before)[band & keep].mean())
     gain_far = float((after - before)[far & keep].mean())
     iou = float((model & model_after).sum() / (model | model_after).sum())
-    rows_after, cols_after = np.nonzero(model_after)
-    bbox_shift = float(
-        np.abs(
-            np.subtract(
-                [rows.min(), rows.max(), cols.min(), cols.max()],
-                [rows_after.min(), rows_after.max(), cols_after.min(), cols_after.max()],
-            )
-        ).max()
-    )
+    # a camera move puts model pixels where the background was; new lights cannot
+    outside = float((model_after & (np.abs(before - background) < 6)).sum() / model.sum())
     lights = driver.find_elements(By.CSS_SELECTOR, "#crayon-lights .v-list-item")
 
     # keyboard: a second stroke, Enter solves, u undoes
@@ -216,7 +209,7 @@ def test_paint_solve_keys_and_cursor_in_chromium(server, driver):
         "gain_band": gain_band,
         "gain_far": gain_far,
         "silhouette_iou": iou,
-        "silhouette_bbox_shift_px": bbox_shift,
+        "new_model_pixels_outside_old_silhouette": outside,
         "lights_listed": len(lights),
         "solved": solved_text,
         "undo": undo_text,
@@ -225,5 +218,5 @@ def test_paint_solve_keys_and_cursor_in_chromium(server, driver):
     print(json.dumps(result))
 
     assert gain_band - gain_far >= 10, result
-    assert iou > 0.97 and bbox_shift <= 2, result  # the camera did not move
+    assert iou > 0.97 and outside < 0.005, result  # the camera did not move
     assert len(lights) >= 1
