@@ -205,14 +205,17 @@ class Spotlight:
         """A ``pv.Light`` (a ``vtkLight``): scene light, positional, with these parameters."""
         import pyvista as pv
 
-        light = pv.Light(light_type="scene light")
-        light.SetPositional(True)
-        light.SetPosition(*self.position)
-        light.SetFocalPoint(*self.focal_point)
-        light.SetConeAngle(self.cone_angle)
-        light.SetIntensity(self.intensity)
-        light.SetExponent(self.exponent)
-        light.SetAttenuationValues(*self.attenuation)
+        light = pv.Light(
+            position=self.position,
+            focal_point=self.focal_point,
+            light_type="scene light",
+            intensity=self.intensity,
+            positional=True,
+            cone_angle=self.cone_angle,
+            exponent=self.exponent,
+            attenuation_values=self.attenuation,
+        )
+        # not color=: pv.Light rounds it to 8 bits, and from_vtk must be the exact inverse
         light.SetDiffuseColor(*self.color)
         light.SetSpecularColor(*self.color)
         return light

@@ -211,10 +211,6 @@ def test_first_access_loads_no_qt_gpu_backend_or_whole_vtk(first_access_modules)
     assert not [m for m in new if m.startswith(unwanted)]
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="crayon_vtk/__init__.py imports designer -> mesh -> scipy at module level (lead)",
-)
 def test_first_access_loads_no_scipy(first_access_modules):
     new = first_access_modules
     assert not [m for m in new if m == "scipy" or m.startswith("scipy.")]
