@@ -36,21 +36,27 @@ _LAZY = {
     "save_lights": ".light_file",
 }
 
-__all__ = sorted(
-    [
-        "BackendUnavailableError",
-        "CrayonError",
-        "InvalidArgumentError",
-        "InvalidLightError",
-        "InvalidMaterialError",
-        "InvalidMeshError",
-        "InvalidStrokeError",
-        "LightFileError",
-        "SolveCancelled",
-        "SolveError",
-        *_LAZY,
-    ]
-)
+__all__ = [
+    "BackendUnavailableError",
+    "CrayonError",
+    "Effects",
+    "InvalidArgumentError",
+    "InvalidLightError",
+    "InvalidMaterialError",
+    "InvalidMeshError",
+    "InvalidStrokeError",
+    "LightDesigner",
+    "LightFileError",
+    "Material",
+    "PreparedMesh",
+    "SolveCancelled",
+    "SolveError",
+    "SolveOptions",
+    "SolveResult",
+    "Spotlight",
+    "load_lights",
+    "save_lights",
+]
 
 
 #: Submodules reachable as attributes (``cv.render.set_scene_lights``), loaded on first use.
