@@ -4,7 +4,7 @@ the numerics live in their own modules (mesh, shading, strokes, target, solver).
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 from threadpoolctl import threadpool_limits
@@ -26,11 +26,14 @@ BACKENDS = ("auto", "numpy", "gpu")
 
 @dataclass(frozen=True)
 class DesignState:
-    """One point of the undo history: the rig and its per-light DOF switches."""
+    """One point of the undo history: the rig, its per-light DOF switches, the input that
+    produced it (for repeat_last) and the vertices all inputs so far painted (kept in V_other
+    so their results are retained; undo forgets an undone input's)."""
 
     lights: tuple
     dofs: tuple
-    input: tuple = ()  # the strokes that produced it (for repeat_last)
+    input: tuple = ()
+    past_hits: np.ndarray = field(default_factory=lambda: np.zeros(0, int), compare=False)
 
 
 def coerce_lights(lights) -> list[Spotlight]:
@@ -133,9 +136,9 @@ class LightDesigner:
         self.eye = self.prepared.center + self.prepared.diagonal * 1.5 * np.ones(3) / np.sqrt(3.0)
         self._dofs = [{k: True for k in DOF_KINDS} for _ in self._lights]
         self.pending_strokes: list = []
+        self._past_hits = np.zeros(0, int)  # vertices earlier inputs painted: their result is kept
         self._history = [DesignState(tuple(self._lights), tuple(dict(d) for d in self._dofs))]
         self._cursor = 0
-        self._past_hits = np.zeros(0, int)  # vertices earlier inputs painted: their result is kept
         self._backend_obj = None
         self._backend_size = 0
         self.last_result: SolveResult | None = None
@@ -446,13 +449,19 @@ class LightDesigner:
             return
         del self._history[self._cursor + 1 :]
         self._history.append(
-            DesignState(tuple(self._lights), tuple(dict(d) for d in self._dofs), tuple(strokes))
+            DesignState(
+                tuple(self._lights),
+                tuple(dict(d) for d in self._dofs),
+                tuple(strokes),
+                self._past_hits.copy(),
+            )
         )
         self._cursor = len(self._history) - 1
 
     def _restore(self, state: DesignState) -> None:
         self._lights = list(state.lights)
         self._dofs = [dict(d) for d in state.dofs]
+        self._past_hits = state.past_hits.copy()
 
     @property
     def can_undo(self) -> bool:
@@ -477,6 +486,57 @@ class LightDesigner:
         self._cursor += 1
         self._restore(self._history[self._cursor])
         return True
+
+    def match_image(
+        self, picture, *, camera, window_size, rounds=None, progress=None, **solve_options
+    ):
+        """Derive lights from a picture of this mesh (the paper's Figure 5, made automatic).
+
+        Each round compares the model with ``picture`` at the vertices ``camera`` sees, paints
+        bright and dark strokes where they differ (luminance, through the picture's estimated
+        gain and gamma; its background is never compared), and solves. Rounds go on while
+        the error to the picture falls. Each round is an ordinary input: :meth:`undo` goes
+        back one round.
+
+        Parameters
+        ----------
+        picture : (h, w) or (h, w, 3|4) array, or str or pathlib.Path
+            uint8, or float in [0, 1], row 0 at the top, as ``plotter.screenshot()`` returns
+            it; or an image file (PNG, JPEG, TIFF, BMP).
+        camera : pv.Camera | vtkCamera | pv.Plotter
+            The camera the picture was taken with.
+        window_size : (int, int)
+            The picture's size in pixels (width, height).
+        rounds : int, optional
+            Most rounds (default 6).
+        progress : callable (stage: str, fraction: float), optional
+        **solve_options
+            :class:`SolveOptions` fields for every round (default: two new lights in the
+            first round, one later, ``max_lights=4``); ``tone="none"`` takes the picture as
+            this renderer's.
+
+        Returns
+        -------
+        crayon_vtk.match.MatchResult
+            ``.history`` (error to the picture per round), ``.tone``, ``.rounds``, ``.lights``.
+
+        Raises
+        ------
+        InvalidPictureError
+            Wrong size, NaN/Inf, out-of-range values, an unreadable file, or background where
+            the model is; nothing is painted then.
+        """
+        from .match import match_image
+
+        return match_image(
+            self,
+            picture,
+            camera=camera,
+            window_size=window_size,
+            rounds=rounds,
+            progress=progress,
+            **solve_options,
+        )
 
     def repeat_last(self, progress=None, **options) -> SolveResult:
         """Apply the last solved input again from the current lights (paper 5.3), e.g. when

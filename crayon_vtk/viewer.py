@@ -519,12 +519,18 @@ if _QT_ERROR is None:
             A GPU backend's GL context belongs to the thread that created it, so solves that
             may use one stay on the GUI thread, with the progress bar painted directly.
             """
-            from .backends import GPU_CROSSOVER_VERTICES
+            from .backends import auto_choice
+            from .solver import SolveOptions
 
             d = self.designer
-            return d.backend == "numpy" or (
-                d.backend == "auto" and d.prepared.n_points < GPU_CROSSOVER_VERTICES
-            )
+            if d.backend != "auto":
+                return d.backend == "numpy"
+            # the solve's problem: at most max_hits hit vertices plus the V_other sample
+            opts = SolveOptions()
+            choice, _, gpu = auto_choice(min(d.prepared.n_points, opts.max_hits + opts.n_other))
+            if gpu is not None:
+                gpu.close()
+            return choice == "numpy"
 
         def _start(self, what: str, title: str, options: dict) -> bool:
             if self.busy:
