@@ -1,4 +1,5 @@
-"""Command line: ``crayon-vtk demo`` and ``crayon-vtk view MESH``."""
+"""Command line: ``crayon-vtk demo``, ``crayon-vtk view MESH`` and
+``crayon-vtk match MESH PICTURE --camera CAMERA.json``."""
 
 from __future__ import annotations
 
@@ -23,10 +24,13 @@ def main(argv=None) -> int:
     )
     view = sub.add_parser("view", help="open the Qt viewer (needs the 'qt' extra and a display)")
     view.add_argument("mesh", nargs="?", help="mesh file (default: the embedded frog skeleton)")
+    add_match_parser(sub)
     args = parser.parse_args(argv)
     from .errors import CrayonError
 
     try:
+        if args.command == "match":
+            return run_match(args)
         if args.command == "demo":
             from .demo import run_demo
 
@@ -38,6 +42,60 @@ def main(argv=None) -> int:
     except CrayonError as exc:
         print(f"crayon-vtk: {exc}", file=sys.stderr)
         return 2
+
+
+def add_match_parser(sub) -> None:
+    match = sub.add_parser(
+        "match",
+        help="derive lights from a picture of the mesh; writes the lights file and "
+        "a before / after / picture image",
+        description="Match the lighting of PICTURE (taken of MESH through the camera in "
+        "CAMERA.json) and write OUT/lights.json and OUT/match.png. The camera file holds "
+        '{"camera_position": [[x, y, z], [fx, fy, fz], [ux, uy, uz]], "window_size": [w, h]} '
+        "(pyvista's plotter.camera_position and window_size), optionally view_angle (degrees, "
+        "default 30) and parallel_scale (parallel projection); window_size defaults to the "
+        "picture's size.",
+    )
+    match.add_argument("mesh", help="the mesh file the picture shows")
+    match.add_argument("picture", help="the reference picture (PNG, JPEG, TIFF, BMP)")
+    match.add_argument("--camera", required=True, help="camera JSON file (see above)")
+    match.add_argument("--out", default="crayon-match", help="output folder (crayon-match)")
+    match.add_argument("--rounds", type=int, default=None, help="most rounds (default 6)")
+    match.add_argument(
+        "--lights", help="starting lights file (default: the default lighting)", default=None
+    )
+
+
+def run_match(args) -> int:
+    """``crayon-vtk match``: match, then write lights.json and match.png into ``args.out``."""
+    from pathlib import Path
+
+    from . import LightDesigner, load_lights
+    from .match import match_image, read_camera_file, read_picture, render_view, side_by_side
+
+    camera, size = read_camera_file(args.camera)
+    picture = read_picture(args.picture)
+    size = size or (picture.shape[1], picture.shape[0])
+    start = load_lights(args.lights) if args.lights else None
+    d = LightDesigner(args.mesh, lights=start)
+    before = render_view(d, camera, size)
+    res = match_image(d, picture, camera=camera, window_size=size, rounds=args.rounds)
+    after = render_view(d, camera, size)
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    d.save(out / "lights.json")
+    side_by_side(
+        [before, after, (picture * 255).round().astype("uint8")],
+        ["start", f"matched: {len(d.lights)} lights", "picture"],
+        out / "match.png",
+    )
+    print(
+        f"error to the picture {res.history[0]:.4f} -> {res.history[-1]:.4f} in "
+        f"{len(res.history) - 1} rounds, {len(d.lights)} lights, tone gain {res.tone.gain:.3f} "
+        f"gamma {res.tone.gamma:.3f}, {res.seconds:.1f} s; wrote {out / 'lights.json'} and "
+        f"{out / 'match.png'}"
+    )
+    return 0
 
 
 if __name__ == "__main__":

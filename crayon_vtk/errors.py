@@ -35,3 +35,7 @@ class SolveError(CrayonError):
 
 class InvalidArgumentError(CrayonError):
     """An argument has the wrong type, shape or value."""
+
+
+class InvalidPictureError(CrayonError):
+    """A reference picture is unreadable, of the wrong size, non-finite or shows no model."""
