@@ -368,9 +368,24 @@ def sample_picture(prepared, image, camera, window_size) -> PictureSamples:
 
 # -- tone --------------------------------------------------------------------------------------
 #: A plateau (the unlit floor or the saturated top) holds values within this of its end.
-PLATEAU_WIDTH = 1.5 / 255.0
-#: Fractions of the compared vertices a floor and a top plateau need to count.
-FLOOR_SHARE, TOP_SHARE = 0.01, 0.01
+PLATEAU_WIDTH = 0.75 / 255.0
+#: Fraction of the compared vertices a floor or top plateau needs, and how many times more
+#: values it holds than the band of the same width next to it (a smooth tail is no plateau).
+PLATEAU_SHARE, PLATEAU_SPIKE = 0.01, 2.0
+#: A floor this close to the ambient level (or a top this close to 1) is this renderer's.
+TONE_TOLERANCE = 1.5 / 255.0
+
+
+def _plateau(values, *, top: bool):
+    """(level, found): the median of the values at the lowest (or highest) end and whether
+    they form a plateau (:data:`PLATEAU_SHARE`, :data:`PLATEAU_SPIKE`)."""
+    v = -values if top else values
+    end = float(v.min())
+    first = v <= end + PLATEAU_WIDTH
+    second = (v > end + PLATEAU_WIDTH) & (v <= end + 2 * PLATEAU_WIDTH)
+    found = first.mean() >= PLATEAU_SHARE and first.sum() >= PLATEAU_SPIKE * second.sum()
+    level = float(np.median(v[first]))
+    return (-level if top else level), bool(found)
 
 
 def estimate_tone(picture, *, ambient: float, background=(0.0, 0.0, 0.0)) -> ToneCurve:
@@ -408,18 +423,13 @@ def estimate_tone(picture, *, ambient: float, background=(0.0, 0.0, 0.0)) -> Ton
     floor_level = round(255.0 * ambient) / 255.0
     if len(p) == 0 or not 0.0 < floor_level < 1.0:
         return ToneCurve(background=bg)
-    lo, hi = float(p.min()), float(p.max())
-    floor = float(np.median(p[p <= lo + PLATEAU_WIDTH]))
-    top = float(np.median(p[p >= hi - PLATEAU_WIDTH]))
-    has_floor = np.mean(p <= lo + PLATEAU_WIDTH) >= FLOOR_SHARE and lo > 0.0
-    has_top = np.mean(p >= hi - PLATEAU_WIDTH) >= TOP_SHARE and top > floor + 0.1
+    floor, has_floor = _plateau(p, top=False)
+    top, has_top = _plateau(p, top=True)
+    has_floor &= floor > 0.0
+    has_top &= top > floor + 0.1 and top < 1.0 - TONE_TOLERANCE
     gain = top if has_top else 1.0
-    if not has_floor or abs(floor - floor_level * gain) <= PLATEAU_WIDTH:
-        return (
-            ToneCurve(gain=gain, background=bg)
-            if has_top and gain < 1 - PLATEAU_WIDTH
-            else (ToneCurve(background=bg))
-        )
+    if not has_floor or abs(floor - floor_level * gain) <= TONE_TOLERANCE:
+        return ToneCurve(gain=gain, background=bg)
     gamma = float(np.log(floor / gain) / np.log(floor_level))
     return ToneCurve(gain=float(gain), gamma=float(np.clip(gamma, 0.25, 4.0)), background=bg)
 
