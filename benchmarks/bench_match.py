@@ -87,9 +87,9 @@ def run_case(name: str, seed: int, tones=True) -> dict:
     d0 = cv.LightDesigner(pm, seed=seed, backend="numpy")
     start_img, mask_start, _, _ = render(pm, d0.lights, cpos)
     d = cv.LightDesigner(pm, seed=seed, backend="numpy")
-    t = time.perf_counter()
+    t, cpu = time.perf_counter(), time.process_time()
     res = match_image(d, picture, camera=cam, window_size=WINDOW)
-    seconds = time.perf_counter() - t
+    seconds, cpu = time.perf_counter() - t, time.process_time() - cpu
     after_img, mask_after, _, _ = render(pm, d.lights, cpos)
     before = picture_error(start_img, picture, mask_gt | mask_start)
     after = picture_error(after_img, picture, mask_gt | mask_after)
@@ -101,6 +101,7 @@ def run_case(name: str, seed: int, tones=True) -> dict:
         lights=len(d.lights),
         rounds=len(res.history) - 1,
         seconds=seconds,
+        cpu=cpu,
         tone=(res.tone.gain, res.tone.gamma),
     )
     if tones:
@@ -119,6 +120,7 @@ def run_case(name: str, seed: int, tones=True) -> dict:
             c_t = np.clip(dt.intensities(camera=cam)[ids], 0, 1)
             row[label] = float(np.mean(np.abs(c_t - c_plain))) / base
             row[label + " tone"] = (rt.tone.gain, rt.tone.gamma)
+            row[label + " lights"] = len(dt.lights)
     return row
 
 
@@ -130,6 +132,7 @@ def main(argv=None) -> int:
     ap.add_argument("--no-write", action="store_true")
     args = ap.parse_args(argv)
     rows = []
+    load_start = os.getloadavg()
     for name in args.meshes:
         for seed in args.seeds:
             row = run_case(name, seed, tones=not args.no_tones)
@@ -142,6 +145,7 @@ def main(argv=None) -> int:
         worst_reduction=min(red),
         median_lights=statistics.median(r["lights"] for r in rows),
         median_seconds=statistics.median(r["seconds"] for r in rows),
+        median_cpu=statistics.median(r["cpu"] for r in rows),
     )
     print(summary, "load average", load)
     if args.no_write:
@@ -153,25 +157,28 @@ def main(argv=None) -> int:
         f"{len(rows)} pictures {WINDOW[0]}x{WINDOW[1]} of hidden 2-spotlight rigs, matched from "
         "the default lighting. Error: mean |render - picture| luminance over the model's pixels.",
         "",
-        "| case | error before | error after | reduction | lights | rounds | s | tone (gain, gamma)"
-        + (" | gamma 1.4 change | scale 0.8 change |" if tone_cols else " |"),
-        "|---|---:|---:|---:|---:|---:|---:|---|" + ("---:|---:|" if tone_cols else ""),
+        "| case | error before | error after | reduction | lights | rounds | wall s | CPU s | "
+        "tone (gain, gamma)" + (" | gamma 1.4 change | scale 0.8 change |" if tone_cols else " |"),
+        "|---|---:|---:|---:|---:|---:|---:|---:|---|" + ("---:|---:|" if tone_cols else ""),
     ]
     for r in rows:
         line = (
             f"| {r['case']} | {r['before']:.4f} | {r['after']:.4f} | {r['reduction']:.3f} | "
-            f"{r['lights']} | {r['rounds']} | {r['seconds']:.2f} | "
+            f"{r['lights']} | {r['rounds']} | {r['seconds']:.2f} | {r['cpu']:.2f} | "
             f"{r['tone'][0]:.3f}, {r['tone'][1]:.3f} |"
         )
         if tone_cols:
-            line += f" {r['gamma 1.4']:.3f} | {r['scale 0.8']:.3f} |"
+            for label in ("gamma 1.4", "scale 0.8"):
+                gain, gamma = r[label + " tone"]
+                line += f" {r[label]:.3f} (gain {gain:.2f}, gamma {gamma:.2f}) |"
         lines.append(line)
     lines += [
         "",
         f"- reduction: median {summary['median_reduction']:.3f}, worst "
         f"{summary['worst_reduction']:.3f}",
         f"- lights: median {summary['median_lights']}; seconds per picture: median "
-        f"{summary['median_seconds']:.2f}",
+        f"{summary['median_seconds']:.2f} wall, {summary['median_cpu']:.2f} CPU (one process; "
+        "the machine is shared, see the load average)",
     ]
     if tone_cols:
         for label in ("gamma 1.4", "scale 0.8"):
@@ -181,7 +188,10 @@ def main(argv=None) -> int:
                 f"picture's by median {statistics.median(vals):.3f}, worst {max(vals):.3f} "
                 "(mean |c_tone - c_plain| / mean |c_start - c_plain| on the compared vertices)"
             )
-    lines.append(f"- load average during the run: {' '.join(f'{v:.2f}' for v in load)} (2 cores)")
+    lines.append(
+        f"- load average (1, 5, 15 min) at the start: {' '.join(f'{v:.2f}' for v in load_start)}, "
+        f"at the end: {' '.join(f'{v:.2f}' for v in load)} (2 cores shared with other agents)"
+    )
     RESULTS.parent.mkdir(parents=True, exist_ok=True)
     RESULTS.write_text("\n".join(lines) + "\n")
     return 0

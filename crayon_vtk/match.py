@@ -31,9 +31,9 @@ GRAZING_COS = 0.2
 #: Each round's new strokes start where model and picture differ by at least this much.
 STROKE_THRESHOLD = 0.05
 #: ... and, in later rounds, at least this much (what is left is smaller and wider).
-LATER_THRESHOLD = 0.03
+LATER_THRESHOLD = 0.015
 #: Strength levels of the painted strokes (one paint call per level and pen).
-STRENGTH_LEVELS = np.array([0.1, 0.25, 0.5, 1.0, 2.0, 3.0])
+STRENGTH_LEVELS = np.array([0.01, 0.03, 0.1, 0.25, 0.5, 1.0, 2.0, 3.0])
 #: A round is kept only if it lowers the error by at least this fraction of the error.
 MIN_RELATIVE_GAIN = 0.02
 #: Rounds when ``rounds=None``.
@@ -649,11 +649,12 @@ def _round(designer, ids, seen, curve, camera, round_index, options):
 
 
 # -- pictures of the result (command line, demo) ----------------------------------------------
-def render_view(designer, camera, window_size, *, lights=None) -> np.ndarray:
+def render_view(designer, camera, window_size, *, lights=None, background=None) -> np.ndarray:
     """(h, w, 3) uint8: ``designer``'s mesh under ``lights`` (default its own) through ``camera``.
 
     An offscreen plotter renders exactly what the model shows (:meth:`LightDesigner.add_to`:
-    the prepared mesh, its normals and material, no light kit).
+    the prepared mesh, its normals and material, no light kit), on ``background`` (any colour
+    pyvista takes; default the theme's).
     """
     import pyvista as pv
 
@@ -662,6 +663,8 @@ def render_view(designer, camera, window_size, *, lights=None) -> np.ndarray:
     p = pv.Plotter(off_screen=True, window_size=tuple(int(v) for v in window_size))
     try:
         p.ren_win.SetMultiSamples(0)
+        if background is not None:
+            p.set_background(background)
         designer.add_to(p)
         if lights is not None:
             set_scene_lights(p, lights)
