@@ -107,7 +107,7 @@ def run_case(name: str, seed: int, tones=True) -> dict:
     if tones:
         from crayon_vtk.match import sample_picture
 
-        ids = sample_picture(pm, picture / 255.0, cam, WINDOW).ids
+        ids = sample_picture(pm, picture / 255.0, camera=cam, window_size=WINDOW).ids
         c_plain = np.clip(d.intensities(camera=cam)[ids], 0, 1)
         c_start = np.clip(d0.intensities(camera=cam)[ids], 0, 1)
         base = float(np.mean(np.abs(c_start - c_plain)))

@@ -286,7 +286,7 @@ class PictureSamples:
     background: np.ndarray
 
 
-def sample_picture(prepared, image, camera, window_size) -> PictureSamples:
+def sample_picture(prepared, image, *, camera, window_size) -> PictureSamples:
     """Read ``image`` (h, w, 3) at the vertices of ``prepared`` that ``camera`` sees.
 
     A vertex is compared when it projects inside the picture, faces the eye at more than a
@@ -527,6 +527,25 @@ def match_image(
     Returns
     -------
     MatchResult
+
+    Raises
+    ------
+    InvalidPictureError
+        Unreadable picture, wrong size, NaN/Inf, values out of range, or background where
+        the model is; nothing is painted or solved then.
+
+    Examples
+    --------
+    >>> import pyvista as pv, crayon_vtk as cv
+    >>> from crayon_vtk.match import match_image, render_view
+    >>> d = cv.LightDesigner(pv.Sphere(theta_resolution=24, phi_resolution=24), seed=0)
+    >>> cam = pv.Camera()
+    >>> cam.position, cam.focal_point = (0.0, 0.0, 3.0), (0.0, 0.0, 0.0)
+    >>> side = d.default_light().replace(position=(2.0, 0.0, 1.0), focal_point=(0, 0, 0))
+    >>> picture = render_view(d, cam, (96, 96), lights=[side])
+    >>> res = match_image(d, picture, camera=cam, window_size=(96, 96))
+    >>> res.history[-1] < 0.5 * res.history[0]
+    True
     """
     t0 = time.perf_counter()
     if tone not in ("fit", "none"):
@@ -545,7 +564,7 @@ def match_image(
     camera = _as_camera(camera)
     image = read_picture(picture)
     report("reading the picture", 0.0)
-    samples = sample_picture(designer.prepared, image, camera, (w, h))
+    samples = sample_picture(designer.prepared, image, camera=camera, window_size=(w, h))
     ids, seen = samples.ids, samples.value
     designer.eye = np.asarray(camera.GetPosition(), dtype=float)  # specular as the picture sees
     ambient = designer.material.ambient
@@ -689,16 +708,20 @@ def side_by_side(images, labels, path) -> Path:
     >>> out.is_file()
     True
     """
-    from PIL import Image, ImageDraw  # pillow comes with pyvista
+    from PIL import Image, ImageDraw, ImageFont  # pillow comes with pyvista
 
     h = max(img.shape[0] for img in images)
     band = 22
     sheet = Image.new("RGB", (sum(img.shape[1] for img in images), h + band), "white")
     draw = ImageDraw.Draw(sheet)
+    try:
+        font = ImageFont.load_default(size=14)
+    except TypeError:  # Pillow < 10.1 has only its small bitmap font
+        font = ImageFont.load_default()
     x = 0
     for img, label in zip(images, labels):
         sheet.paste(Image.fromarray(np.asarray(img, dtype=np.uint8)[:, :, :3]), (x, band))
-        draw.text((x + 6, 5), label, fill="black")
+        draw.text((x + 6, 3), label, fill="black", font=font)
         x += img.shape[1]
     path = Path(path)
     sheet.save(path)

@@ -67,6 +67,7 @@ def main(argv=None) -> int:
     d.add_to(p)
     p.camera_position = "iso"
     p.reset_camera()
+    p.camera.zoom(1.4)
     camera = pv.Camera()
     camera.DeepCopy(p.camera)
     out = Path(args.out)
@@ -87,8 +88,8 @@ def main(argv=None) -> int:
         [picture, start, result],
         [
             "picture (hidden rig: 2 spotlights)",
-            f"start: default light (error {res.history[0]:.3f})",
-            f"result: {len(d.lights)} lights, {len(res.history) - 1} rounds "
+            f"start, the default light (error {res.history[0]:.3f})",
+            f"result, {len(d.lights)} lights after {len(res.history) - 1} rounds "
             f"(error {res.history[-1]:.3f})",
         ],
         out / "match_picture.png",
