@@ -327,8 +327,11 @@ def sample_picture(prepared, image, *, camera, window_size) -> PictureSamples:
     back = np.einsum("ij,ij->i", np.cross(b - a, c - a), face_eye) <= 0
     folded = np.zeros(len(pts), bool)
     folded[faces[back].reshape(-1)] = True
-    inside = (disp[:, 0] >= 1.5) & (disp[:, 0] < w - 1.5) & (disp[:, 1] >= 1.5)
-    inside &= (disp[:, 1] < h - 1.5) & (disp[:, 2] > 0) & (disp[:, 2] < 1)
+    # In front of the eye, whatever the camera's clipping range (a camera read from a file
+    # has VTK's default one, which a large model lies beyond).
+    view_dir = np.asarray(camera.GetDirectionOfProjection(), dtype=float)
+    inside = ((pts - eye) @ view_dir > 0) & (disp[:, 0] >= 1.5) & (disp[:, 0] < w - 1.5)
+    inside &= (disp[:, 1] >= 1.5) & (disp[:, 1] < h - 1.5)
     cand = np.flatnonzero(inside & (cos > GRAZING_COS) & ~folded)
     eps = 1e-4 * prepared.diagonal
     cells, _ = first_hits(prepared.locator, pts[cand] + eps * nrm[cand], ends[cand])

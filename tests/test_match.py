@@ -18,6 +18,7 @@ from crayon_vtk.match import (
     read_camera_file,
     read_picture,
     render_view,
+    sample_picture,
     write_camera_file,
 )
 
@@ -142,6 +143,16 @@ def test_picture_file_and_camera_file_round_trip(scene, tmp_path):
     assert np.allclose(cam.GetFocalPoint(), camera.GetFocalPoint())
     with pytest.raises(cv.InvalidArgumentError):
         camera_from_position([(0, 0, 0), (0, 0, 0), (0, 1, 0)])
+
+
+def test_clipping_range_of_the_camera_does_not_hide_the_model(scene):
+    pm, camera, picture, _ = scene
+    seen = sample_picture(pm, picture / 255.0, camera=camera, window_size=WINDOW).ids
+    near = pv.Camera()
+    near.DeepCopy(camera)
+    near.SetClippingRange(1e-3, 2e-3)  # as a camera read from a file may have for a big model
+    again = sample_picture(pm, picture / 255.0, camera=near, window_size=WINDOW).ids
+    assert len(seen) > 300 and np.array_equal(seen, again)
 
 
 def test_cli_match_writes_lights_and_comparison(scene, tmp_path):
