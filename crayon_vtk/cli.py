@@ -76,11 +76,12 @@ def run_match(args) -> int:
     camera, size = read_camera_file(args.camera)
     picture = read_picture(args.picture)
     size = size or (picture.shape[1], picture.shape[0])
-    start = load_lights(args.lights) if args.lights else None
-    d = LightDesigner(args.mesh, lights=start)
-    before = render_view(d, camera, size)
+    d = LightDesigner(args.mesh, lights=load_lights(args.lights) if args.lights else None)
+    start = d.lights
     res = match_image(d, picture, camera=camera, window_size=size, rounds=args.rounds)
-    after = render_view(d, camera, size)
+    # on the picture's own background, so the three panels compare at a glance
+    before = render_view(d, camera, size, lights=start, background=res.tone.background)
+    after = render_view(d, camera, size, background=res.tone.background)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     d.save(out / "lights.json")
