@@ -36,6 +36,10 @@ LATER_THRESHOLD = 0.015
 STRENGTH_LEVELS = np.array([0.01, 0.03, 0.1, 0.25, 0.5, 1.0, 2.0, 3.0])
 #: A round is kept only if it lowers the error by at least this fraction of the error.
 MIN_RELATIVE_GAIN = 0.02
+#: A floor-only picture is read as a gamma only when its match ends below this fraction of
+#: the gain reading's error (on 5 benchmark cases: a gamma 1.4 ended at 0.1-0.2 times the
+#: gain reading's error, an exposure of 0.8 at 0.85-3.1 times it).
+GAMMA_MARGIN = 0.8
 #: Rounds when ``rounds=None``.
 MAX_ROUNDS = 6
 
@@ -440,7 +444,7 @@ def estimate_tone(picture, *, ambient: float, background=(0.0, 0.0, 0.0)) -> Ton
 def tone_candidates(picture, *, ambient: float, background=(0.0, 0.0, 0.0)) -> list:
     """The tones the picture allows: :func:`estimate_tone`'s, and where it saw a floor that is
     not the ambient level but no saturated top (one fixed point for two unknowns), also the
-    pure gain ``floor / ambient`` that explains the same floor."""
+    pure gain ``floor / ambient`` that explains the same floor (second in the list)."""
     first = estimate_tone(picture, ambient=ambient, background=background)
     if first.gain != 1.0 or first.gamma == 1.0:
         return [first]
@@ -579,8 +583,7 @@ def match_image(
         else [ToneCurve(background=bg)]
     )
     if len(curves) > 1:
-        # One fixed point, two readings (gain or gamma): the one a whole match on a scratch
-        # designer brings closer to the picture.
+        # One fixed point, two readings (gamma or gain): whole matches on scratch designers.
         finals = []
         for k, cand in enumerate(curves):
             report(f"trying tone gain {cand.gain:.3f} gamma {cand.gamma:.3f}", 0.05 + 0.3 * k)
@@ -593,7 +596,8 @@ def match_image(
             )
             scratch.eye = designer.eye.copy()
             finals.append(_rounds(scratch, ids, seen, cand, camera, rounds, solve_options)[0][-1])
-        curves = [curves[int(np.argmin(finals))]]
+        # an exposure change is the common case: a gamma must explain the picture clearly better
+        curves = [curves[0] if finals[0] < GAMMA_MARGIN * finals[1] else curves[1]]
     curve = curves[0]
     report("matching", 0.6 if len(curves) > 1 else 0.05)
     history, done, stopped = _rounds(designer, ids, seen, curve, camera, rounds, solve_options)
