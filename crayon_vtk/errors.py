@@ -39,3 +39,7 @@ class InvalidArgumentError(CrayonError):
 
 class SolveCancelled(SolveError):
     """The user cancelled a running solve; lights, history and strokes are as they were."""
+
+
+class InvalidPictureError(CrayonError):
+    """A reference picture is unreadable, of the wrong size, non-finite or shows no model."""
