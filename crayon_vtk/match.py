@@ -27,6 +27,9 @@ LUMA = np.array([0.2126, 0.7152, 0.0722])
 BACKGROUND_TOLERANCE = 4.0 / 255.0
 #: Vertices seen at a grazing angle (cosine below this) are left out: their pixel mixes in
 #: the silhouette and its neighbours.
+#: Hard spots are used for a picture when their first round ends below this fraction of the
+#: soft spots' error (soft spots keep a rig free of cone seams; heptoroid: 0.73 -> 0.96).
+HARD_SPOT_MARGIN = 0.8
 GRAZING_COS = 0.2
 #: Each round's new strokes start where model and picture differ by at least this much.
 STROKE_THRESHOLD = 0.05
@@ -587,20 +590,26 @@ def match_image(
         finals = []
         for k, cand in enumerate(curves):
             report(f"trying tone gain {cand.gain:.3f} gamma {cand.gamma:.3f}", 0.05 + 0.3 * k)
-            scratch = type(designer)(
-                designer.prepared,
-                lights=designer.lights,
-                material=designer.material,
-                seed=designer.seed,
-                backend=designer.backend,
-            )
-            scratch.eye = designer.eye.copy()
+            scratch = _scratch(designer)
             finals.append(_rounds(scratch, ids, seen, cand, camera, rounds, solve_options)[0][-1])
         # an exposure change is the common case: a gamma must explain the picture clearly better
         curves = [curves[0] if finals[0] < GAMMA_MARGIN * finals[1] else curves[1]]
     curve = curves[0]
     report("matching", 0.6 if len(curves) > 1 else 0.05)
+    trial = _scratch(designer) if "spots" not in solve_options else None
     history, done, stopped = _rounds(designer, ids, seen, curve, camera, rounds, solve_options)
+    if trial is not None:
+        # The picture's spots may be hard-edged (VTK's default exponent 1), which soft spots
+        # cannot draw: hard spots are tried on a copy, and replace the soft rounds only when
+        # they end clearly closer to the picture (soft keeps the rig free of cone seams).
+        report("trying hard spots", 0.8)
+        hard = {**solve_options, "spots": "hard"}
+        if _rounds(trial, ids, seen, curve, camera, rounds, hard)[0][-1] < (
+            HARD_SPOT_MARGIN * history[-1]
+        ):
+            for _ in range(sum(r.kept for r in done)):
+                designer.undo()
+            history, done, stopped = _rounds(designer, ids, seen, curve, camera, rounds, hard)
     report("done", 1.0)
     return MatchResult(
         lights=designer.lights,
@@ -611,6 +620,19 @@ def match_image(
         seconds=time.perf_counter() - t0,
         stopped=stopped,
     )
+
+
+def _scratch(designer):
+    """A designer like ``designer`` (same mesh, lights, material, seed, eye) to try on."""
+    scratch = type(designer)(
+        designer.prepared,
+        lights=designer.lights,
+        material=designer.material,
+        seed=designer.seed,
+        backend=designer.backend,
+    )
+    scratch.eye = designer.eye.copy()
+    return scratch
 
 
 def _rounds(designer, ids, seen, curve, camera, rounds, solve_options):

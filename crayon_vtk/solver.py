@@ -88,7 +88,7 @@ class SolveOptions:
         by default direction and cone move too, which darkens a stroke by re-aiming the key
         light with half the change elsewhere (measured on the pelvis: mean far-field change
         0.038 instead of 0.076). ``("position", "intensity")`` is the paper's stage 1.
-    exposure_gain : float, default: 10.0
+    exposure_gain : float, default: 20.0
         Over-exposure penalty: a V_other vertex pushed above max(1, its current intensity)
         adds ``exposure_gain * (c - cap)`` to its retain term (VTK clamps at 1, so the shading
         there is lost). 0 is the paper's objective.
@@ -122,7 +122,7 @@ class SolveOptions:
     falloff: float = 0.05
     max_lights: int | None = None
     prune_intensity: float = 0.01
-    exposure_gain: float = 10.0
+    exposure_gain: float = 20.0
     stage1_dofs: tuple = DOF_KINDS
     min_gain: float = 5e-4
     max_deletions_in_a_row: int = 2

@@ -5,7 +5,7 @@ import json
 import numpy as np
 import pytest
 import pyvista as pv
-import vtk
+from vtkmodules.vtkRenderingCore import VTK_LIGHT_TYPE_SCENE_LIGHT, vtkLight
 
 import crayon_vtk as cv
 from crayon_vtk import InvalidLightError, LightFileError, Spotlight
@@ -24,7 +24,7 @@ def test_to_vtk_is_a_positional_scene_spotlight():
     )
     light = s.to_vtk()
     assert isinstance(light, pv.Light)
-    assert light.GetPositional() and light.GetLightType() == vtk.VTK_LIGHT_TYPE_SCENE_LIGHT
+    assert light.GetPositional() and light.GetLightType() == VTK_LIGHT_TYPE_SCENE_LIGHT
     assert light.GetPosition() == (1, 2, 3) and light.GetConeAngle() == 22.5
     assert light.GetIntensity() == 0.7 and light.GetExponent() == 2
     assert light.GetAttenuationValues() == (1, 0.1, 0.01)
@@ -32,7 +32,7 @@ def test_to_vtk_is_a_positional_scene_spotlight():
 
 
 def test_from_vtk_of_any_positional_vtk_light_is_exact():
-    light = vtk.vtkLight()
+    light = vtkLight()
     light.SetPositional(True)
     light.SetPosition(0.1, -3, 7.25)
     light.SetFocalPoint(1, 1, 1)
@@ -53,7 +53,7 @@ def test_from_vtk_of_any_positional_vtk_light_is_exact():
 
 
 def test_directional_light_is_refused():
-    light = vtk.vtkLight()
+    light = vtkLight()
     light.SetPositional(False)
     with pytest.raises(InvalidLightError, match="directional"):
         Spotlight.from_vtk(light)
