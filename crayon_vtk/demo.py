@@ -61,9 +61,12 @@ def run_demo(
 
     Examples
     --------
-    >>> import tempfile
-    >>> from crayon_vtk.demo import run_demo
-    >>> info = run_demo(out_dir=tempfile.mkdtemp(), window_size=(240, 240))  # doctest: +SKIP
+    .. code-block:: python
+
+        import tempfile
+        from crayon_vtk.demo import run_demo
+
+        info = run_demo(out_dir=tempfile.mkdtemp(), window_size=(240, 240))
     """
     from . import LightDesigner
     from .data import frog_skeleton

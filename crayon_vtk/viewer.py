@@ -203,15 +203,19 @@ if _QT_ERROR is None:
 
         Examples
         --------
-        Needs a display (or Xvfb), so it is not run as a doctest:
+        It runs an event loop, so it is shown as code rather than a doctest (the viewer tests
+        drive it under Xvfb):
 
-        >>> from qtpy import QtWidgets  # doctest: +SKIP
-        >>> from crayon_vtk.viewer import CrayonViewer  # doctest: +SKIP
-        >>> app = QtWidgets.QApplication([])  # doctest: +SKIP
-        >>> opts = {"backend": "numpy"}  # doctest: +SKIP
-        >>> win = CrayonViewer("pelvis.ply", designer_options=opts)  # doctest: +SKIP
-        >>> win.set_pen("bright")  # doctest: +SKIP
-        >>> win.show(); app.exec()  # doctest: +SKIP
+        .. code-block:: python
+
+            from qtpy import QtWidgets
+            from crayon_vtk.viewer import CrayonViewer
+
+            app = QtWidgets.QApplication([])
+            win = CrayonViewer("pelvis.ply", designer_options={"backend": "numpy"})
+            win.set_pen("bright")
+            win.show()
+            app.exec()
 
         Attributes
         ----------
@@ -751,9 +755,11 @@ def run_viewer(mesh_path=None, argv=None) -> int:
 
     Examples
     --------
-    >>> from crayon_vtk.viewer import run_viewer
-    >>> run_viewer("skull.ply")  # doctest: +SKIP
-    0
+    .. code-block:: python
+
+        from crayon_vtk.viewer import run_viewer
+
+        run_viewer("skull.ply")  # returns 0 when the window is closed
     """
     try:
         _require_qt()
