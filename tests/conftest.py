@@ -17,15 +17,44 @@ MESH_DIR = Path(os.environ.get("CRAYON_TEST_MESHES", ROOT.parent / "shared" / "m
 ARTIFACTS = Path(os.environ.get("CRAYON_ARTIFACTS", ROOT / "artifacts"))
 
 
+def unavailable(reason: str, need: str) -> None:
+    """Skip a test whose environment lacks something; under ``CI=true`` fail instead.
+
+    CI must run every test: there a missing GL context, Qt binding, Xvfb or mesh folder is a
+    broken runner, not a reason to pass.
+    """
+    if os.environ.get("CI", "").lower() == "true":
+        pytest.fail(f"{reason}; CI=true requires {need}")
+    pytest.skip(reason)
+
+
+def skip_without_gl(exc: Exception) -> None:
+    """:func:`unavailable` for a GL context that could not be made (``exc`` says why)."""
+    unavailable(f"no GL context: {exc}", "an OpenGL context (EGL or OSMesa)")
+
+
 def mesh_path(name: str) -> Path:
     """Path of a real mesh in ``$CRAYON_TEST_MESHES``; skip (fail under CI=true) if absent."""
     path = MESH_DIR / name
     if not path.is_file():
         reason = f"test mesh {name} not found in {MESH_DIR} (set CRAYON_TEST_MESHES)"
-        if os.environ.get("CI", "").lower() == "true":
-            pytest.fail(reason + "; CI=true requires the shared meshes")
-        pytest.skip(reason)
+        unavailable(reason, "the shared meshes")
     return path
+
+
+@pytest.fixture(scope="session")
+def gl_context():
+    """Skip (fail under CI=true) when no offscreen OpenGL context can be created."""
+    from crayon_vtk.backends.gpu import _offscreen_window, _require_context
+    from crayon_vtk.errors import BackendUnavailableError
+
+    window = _offscreen_window()
+    try:
+        _require_context(window)
+    except BackendUnavailableError as exc:
+        skip_without_gl(exc)
+    yield window
+    window.Finalize()
 
 
 @pytest.fixture

@@ -1,5 +1,7 @@
 """The numpy lighting model predicts VTK's own offscreen render (pixels read back)."""
 
+import dataclasses
+
 import numpy as np
 import pytest
 import pyvista as pv
@@ -54,7 +56,7 @@ def _cone_edge_mask(d, lights, camera):
 CASES = [
     ("pelvis_left_vhf.ply", 2),  # inward-facing in the file
     ("stanford_bunny.ply", 3),  # open, with holes in the base
-    ("mount_st_helens_dem.ply", 1),  # 300k triangles
+    ("mount_st_helens_dem.ply", 2),  # 300k triangles
 ]
 
 
@@ -81,7 +83,21 @@ def test_model_matches_vtk_pixels(real_mesh, plotter, name, n_lights):
     model = np.clip(d.intensities(camera=cam), 0.0, 1.0)
     err = np.abs(vp.value - model)[keep] * 255
     assert keep.sum() > 500, f"only {keep.sum()} vertices to compare"
-    # the scene must actually exercise the terms: lit, specular and cone-cut vertices
+    # the scene must exercise the terms: the same scene without specular, or with every cone
+    # widened by 15 degrees, changes many compared pixels by more than the error allowed
+    no_spec = cv.LightDesigner(d.prepared, material=dataclasses.replace(material, specular=0.0))
+    no_spec.lights = d.lights
+    wide = [
+        s.replace(cone_angle=min(s.cone_angle + 15.0, 89.0)) if s.is_spot else s for s in d.lights
+    ]
+    for name, other in [
+        ("specular", no_spec.intensities(camera=cam)),
+        ("cone", d.intensities(lights=wide, camera=cam)),
+    ]:
+        other_err = np.abs(vp.value - np.clip(other, 0.0, 1.0))[keep] * 255
+        changed = np.mean(other_err > 3.0)
+        assert changed > 0.05, f"{name}: only {changed:.1%} of the pixels depend on it"
+        assert np.mean(other_err) > 3 * max(np.mean(err), 0.3), name
     assert np.ptp(model[keep]) > 0.3
     assert np.nanmean(err) <= 1.0, f"mean error {np.mean(err):.2f}/255"
     assert np.percentile(err, 99) <= 3.0, f"p99 error {np.percentile(err, 99):.2f}/255"

@@ -6,6 +6,8 @@ import pytest
 import crayon_vtk as cv
 from crayon_vtk.errors import BackendUnavailableError
 
+from .conftest import skip_without_gl
+
 
 @pytest.mark.gl
 def test_gpu_solve_matches_numpy_solve(real_mesh):
@@ -16,14 +18,12 @@ def test_gpu_solve_matches_numpy_solve(real_mesh):
         c = d.intensities()
         facing = pm.normals @ (d.eye - pm.center) > 0
         v = int(np.argmin(np.where(facing, c, np.inf)))
-        d.paint(
-            np.flatnonzero(np.linalg.norm(pm.points - pm.points[v], axis=1) < 0.05 * pm.diagonal),
-            "bright",
-        )
+        ids = np.flatnonzero(np.linalg.norm(pm.points - pm.points[v], axis=1) < 0.05 * pm.diagonal)
+        d.paint(ids, "bright")
         try:
             res = d.solve()
         except BackendUnavailableError as exc:  # pragma: no cover - no GL at all
-            pytest.skip(f"no GL context: {exc}")
+            skip_without_gl(exc)
         assert res.backend == backend
         results[backend] = (res, d.intensities(), d.lights)
         d.close()
@@ -36,7 +36,8 @@ def test_gpu_solve_matches_numpy_solve(real_mesh):
     # and 0.2 of intensity apart at f equal to 0.2%), so the lighting they make is compared.
     for a, b in zip(ln, lg):
         assert np.linalg.norm(np.subtract(a.position, b.position)) < 0.02 * pm.diagonal
-    hits = d.pending_strokes or None  # consumed by the solve; compare the whole mesh instead
-    assert hits is None
-    assert np.mean(np.abs(np.clip(cn, 0, 1) - np.clip(cg, 0, 1))) < 0.02
-    assert np.percentile(np.abs(np.clip(cn, 0, 1) - np.clip(cg, 0, 1)), 95) < 0.1
+    # the painted vertices (the same on both: same seed, same mesh) and the whole mesh
+    cn, cg = np.clip(cn, 0, 1), np.clip(cg, 0, 1)
+    assert np.mean(np.abs(cn - cg)[ids]) < 0.01  # measured 0.0015 on llvmpipe
+    assert np.mean(np.abs(cn - cg)) < 0.02
+    assert np.percentile(np.abs(cn - cg), 95) < 0.1

@@ -195,13 +195,17 @@ def test_conflicting_input_is_reported(pelvis_prepared):
 @pytest.mark.parametrize("method", ["fast", "paper"])
 def test_both_methods_reach_threshold(pelvis_prepared, method):
     d = cv.LightDesigner(pelvis_prepared, backend="numpy")
-    d.paint(patch(d.prepared, dim_vertex(d)), "bright")
+    # a retraced stroke: f starts at 0.254, above T_f, so only the solve can bring it below
+    d.paint(patch(d.prepared, dim_vertex(d)), "bright", strength=2.0)
     res = d.solve(method=method)
-    assert res.objective < 0.2 and res.success, (res.objective, res.compliance)
+    threshold = cv.solver.SolveOptions().threshold
+    assert res.history[0] > threshold, res.history
+    assert res.success and res.objective < threshold, (res.objective, res.compliance)
+    assert res.objective < 0.5 * res.history[0]  # measured 0.085 (fast), 0.029 (paper)
     assert res.compliance["bright"] >= 0.8
-    assert res.history == sorted(
-        res.history, reverse=True
-    )  # f never increases across accepted stages
+    assert res.added >= 1  # moving the one existing light alone does not get there
+    # f never increases across accepted stages (pruning may add at most 1e-6)
+    assert np.all(np.diff(res.history) <= 1e-6), res.history
 
 
 def test_dofs_disabled_are_not_moved(pelvis_prepared):
@@ -216,10 +220,18 @@ def test_dofs_disabled_are_not_moved(pelvis_prepared):
 
 
 def test_merge_to_max_lights(pelvis_prepared):
+    ids = patch(pelvis_prepared, dim_vertex(cv.LightDesigner(pelvis_prepared, backend="numpy")))
+    free = cv.LightDesigner(pelvis_prepared, backend="numpy")
+    c0 = free.intensities()[ids].mean()
+    free.paint(ids, "bright")
+    assert len(free.solve().lights) >= 2  # without the cap the solve needs more than one light
     d = cv.LightDesigner(pelvis_prepared, backend="numpy")
-    d.paint(patch(d.prepared, dim_vertex(d)), "bright")
+    d.paint(ids, "bright")
     res = d.solve(max_lights=1)
-    assert len(d.lights) == 1 and res.accepted
+    assert len(d.lights) == 1 and res.removed >= 1
+    assert any(w.startswith(f"merged {len(free.lights)} lights into 1") for w in res.warnings)
+    # the merged light still brightens the stroke
+    assert d.intensities()[ids].mean() > c0 + 0.15  # measured 0.36 -> 0.60 (uncapped: 0.63)
 
 
 def test_repeat_last_keeps_the_users_pending_strokes(pelvis_prepared):

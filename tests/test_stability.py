@@ -49,12 +49,21 @@ def state(d):
     )
 
 
-def assert_finite_rig(lights):
+def assert_finite_rig(lights, objective=0.0):
+    """Every light's numbers finite and in range, and the solve's objective finite."""
+    assert np.isfinite(objective), objective
     for s in lights:
         values = np.r_[s.position, s.focal_point, s.intensity, s.cone_angle, s.exponent]
         assert np.all(np.isfinite(values))
         assert 0 <= s.intensity <= cv.spotlight.MAX_INTENSITY
         assert 0 < s.cone_angle <= 180
+
+
+def assert_never_increases(history, tol=1e-6):
+    """f after each accepted stage is at most the one before, within pruning's 1e-6 allowance
+    (``staged_solve`` keeps a pruned rig when f rises by at most 1e-6)."""
+    rises = np.diff(np.asarray(history, float))
+    assert np.all(rises <= tol), history
 
 
 # -- lights and parameters --------------------------------------------------------------------
@@ -113,7 +122,7 @@ def test_light_on_a_vertex_and_inside_the_model():
     assert np.all(np.isfinite(d.intensities()))
     d.paint(np.arange(40), "bright")
     res = d.solve()
-    assert_finite_rig(d.lights) and np.isfinite(res.objective)
+    assert_finite_rig(d.lights, res.objective)
 
 
 def bright_patch(d, frac=0.3):
@@ -148,7 +157,7 @@ def test_direction_pointing_away_and_five_lights_at_one_spot():
     d = cv.LightDesigner(SPHERE, lights=[away] + stack)
     d.paint(bright_patch(d), "bright")
     res = d.solve()
-    assert_finite_rig(d.lights) and np.isfinite(res.objective)
+    assert_finite_rig(d.lights, res.objective)
     d.lights = stack
     d.paint(bright_patch(d), "bright")
     d.solve(max_lights=2)
@@ -164,8 +173,10 @@ def test_intensities_at_and_beyond_the_barrier(intensity, method):
     d = cv.LightDesigner(SPHERE, lights=[s])
     d.paint(bright_patch(d), "bright")
     res = d.solve(method=method)
-    assert_finite_rig(d.lights) and np.isfinite(res.objective)
-    assert res.history == sorted(res.history, reverse=True)
+    assert_finite_rig(d.lights, res.objective)
+    assert_never_increases(res.history)
+    # the barrier (paper 4.2) brings every intensity back into [0, 1]
+    assert res.accepted and all(0.0 <= s.intensity <= 1.0 for s in d.lights), d.lights
 
 
 # -- geometry ---------------------------------------------------------------------------------
@@ -205,7 +216,7 @@ def test_hard_geometry_prepares_and_solves(make):
     assert np.all((pm.k >= 0.1) & (pm.k <= 1))
     d.paint(np.arange(min(3, pm.n_points)), "bright")
     res = d.solve()
-    assert_finite_rig(d.lights) and np.isfinite(res.objective)
+    assert_finite_rig(d.lights, res.objective)
 
 
 @pytest.mark.parametrize("scale,offset", [(1e-6, 0.0), (1e6, 0.0), (1.0, 1e6), (1e-6, 1e6 * 1e-6)])
@@ -270,7 +281,7 @@ def test_one_pixel_stroke_and_stroke_over_everything(view):
     facing = SPHERE.normals @ (np.asarray(p.camera.position) - SPHERE.center) > 0.2
     assert np.mean(np.isin(np.flatnonzero(facing), ids)) > 0.8  # the visible side (rims are grazed)
     res = d.solve()
-    assert_finite_rig(d.lights) and np.isfinite(res.objective)
+    assert_finite_rig(d.lights, res.objective)
 
 
 def test_retraced_100_times_is_stable():
@@ -279,7 +290,7 @@ def test_retraced_100_times_is_stable():
     for _ in range(100):
         d.paint(ids, "bright")
     res = d.solve()
-    assert_finite_rig(d.lights) and np.isfinite(res.objective)
+    assert_finite_rig(d.lights, res.objective)
     assert max(s.strength.max() for s in d._history[-1].input) <= cv.strokes.MAX_STRENGTH
 
 
@@ -424,7 +435,7 @@ def test_random_inputs_solve_stably_and_deterministically(seed, n_strokes, metho
             results.append(None)
             continue
         assert np.isfinite(res.objective) and all(np.isfinite(res.history))
-        assert res.history == sorted(res.history, reverse=True)
+        assert_never_increases(res.history)
         assert_finite_rig(d.lights)
         if not res.accepted:
             assert state(d) == before
