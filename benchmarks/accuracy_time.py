@@ -54,14 +54,16 @@ KNOBS = {
 QUICK_MESHES = ["sacrum_5k", "sacrum_vhf.ply"]
 QUICK_SEEDS = 3
 
-#: Quality floors of quick mode, on the mean over its scenarios (never on time). Set from
-#: the full run at d6a8148 (benchmarks/results/accuracy_time.md, "Quick-mode cases": the
-#: same six cases) with a margin: fast compliance 0.996 and rel. GT error 0.856, paper
-#: 0.985 and 0.855 (the baseline: 0.901 and 0.878). A ceiling of 0.93 on the relative GT
-#: error still demands that the rig move at least 7 % of the way towards the hidden one.
+#: Quality floors of quick mode, on the mean over its six cases (never on time): the
+#: closed-form baseline's numbers on the same cases plus a margin (baseline: compliance
+#: 0.901, rel. GT error 0.878, change outside 0.185). Measured at this commit (fast / paper):
+#: the solver 0.993 / 0.966-0.984, 0.750-0.815 / 0.681-0.822, 0.188-0.191 / 0.156-0.177 (K =
+#: 0.4 and 0.55); without the greedy stage the change outside rises to 0.226 (fast) and the
+#: paper method's compliance falls to 0.952; new lights aimed at the centre give a rel. GT
+#: error of 0.920 (fast). Each of those breaks a floor here (benchmarks/README.md).
 FLOORS = {
-    "fast": {"compliance": 0.95, "rel_gt_error": 0.93},
-    "paper": {"compliance": 0.93, "rel_gt_error": 0.93},
+    "fast": {"compliance": 0.97, "rel_gt_error": 0.85, "change_outside": 0.205},
+    "paper": {"compliance": 0.96, "rel_gt_error": 0.85, "change_outside": 0.205},
 }
 
 
@@ -320,14 +322,7 @@ def write_markdown(path: Path, sweep, scaling, exponents, front, header: dict) -
             "",
         ]
         lines += [f"- {m}: " + summary_line(summarize(ms)) for m, ms in subset.items()]
-        lines += [
-            "- floors in force: "
-            + ", ".join(
-                f"{m} compliance >= {f['compliance']}, rel. GT error <= {f['rel_gt_error']}"
-                for m, f in FLOORS.items()
-            ),
-            "",
-        ]
+        lines += ["- floors in force: " + floors_line(), ""]
     path.write_text("\n".join(lines) + "\n")
 
 
@@ -678,12 +673,22 @@ def check_floors(results: dict) -> list:
             broken.append(
                 f"{method}: mean compliance {s['compliance']:.3f} < floor {floor['compliance']:.3f}"
             )
-        if s["rel_gt_error"] > floor["rel_gt_error"]:
-            broken.append(
-                f"{method}: mean relative GT error {s['rel_gt_error']:.3f} > ceiling "
-                f"{floor['rel_gt_error']:.3f}"
-            )
+        for key, name in (
+            ("rel_gt_error", "relative GT error"),
+            ("change_outside", "change outside"),
+        ):
+            if s[key] > floor[key]:
+                broken.append(f"{method}: mean {name} {s[key]:.3f} > ceiling {floor[key]:.3f}")
     return broken
+
+
+def floors_line() -> str:
+    """The floors in force, in one line."""
+    return ", ".join(
+        f"{m} compliance >= {f['compliance']}, rel. GT error <= {f['rel_gt_error']}, "
+        f"change outside <= {f['change_outside']}"
+        for m, f in FLOORS.items()
+    )
 
 
 def main(argv=None) -> int:
@@ -723,13 +728,7 @@ def main(argv=None) -> int:
         if broken:
             print("QUALITY FLOOR BROKEN:\n  " + "\n  ".join(broken), file=sys.stderr)
             return 1
-        print(
-            "all quality floors hold: "
-            + ", ".join(
-                f"{m} compliance >= {f['compliance']}, rel GT error <= {f['rel_gt_error']}"
-                for m, f in FLOORS.items()
-            )
-        )
+        print("all quality floors hold: " + floors_line())
         return 0
     full_run(args.out, args.sweep_seeds, args.scaling_seeds, args.meshes)
     return 0

@@ -62,6 +62,15 @@ def test_quality_floors_hold(quick_results):
     assert accuracy_time.check_floors(quick_results) == []
 
 
+def test_floors_fail_the_closed_form_baseline(quick_results):
+    """Compliance and GT-error floors sit past the baseline's values: a solver no better than
+    it fails both (the change-outside ceiling is the baseline's plus a margin)."""
+    as_baseline = {m: quick_results["baseline"] for m in accuracy_time.FLOORS}
+    broken = accuracy_time.check_floors(as_baseline)
+    assert len(broken) == 2 * len(accuracy_time.FLOORS), broken
+    assert all("compliance" in b or "GT error" in b for b in broken), broken
+
+
 def test_solver_gets_closer_to_ground_truth(quick_results):
     """Every metric is finite, and the fast method moves towards the hidden rig on average."""
     for metrics in quick_results.values():

@@ -139,3 +139,40 @@ def test_non_mesh_file_raises(tmp_path):
 
 def test_errors_are_value_errors():
     assert issubclass(InvalidMeshError, cv.CrayonError) and issubclass(cv.CrayonError, ValueError)
+
+
+def test_face_areas_and_area_weighted_vertex_normals():
+    # a unit right triangle (area 1/2) and a folded neighbour of area 1/4 on the edge x
+    t = np.radians(70.0)
+    pts = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0], [0.5, -0.5 * np.cos(t), 0.5 * np.sin(t)]])
+    pm = PreparedMesh(pv.PolyData.from_regular_faces(pts, np.array([[0, 1, 2], [1, 0, 3]])))
+    np.testing.assert_allclose(sorted(pm.face_areas), [0.25, 0.5])
+    v = int(np.argmin(np.linalg.norm(pm.points, axis=1)))  # the origin, on both faces
+    want = (pm.face_areas[:, None] * pm.face_normals).sum(axis=0)
+    np.testing.assert_allclose(pm.normals[v], want / np.linalg.norm(want), atol=1e-12)
+
+
+def test_a_vertex_whose_faces_cancel_takes_its_first_faces_normal():
+    # a bow-tie: two flat triangles of equal area meet at one vertex with opposite windings
+    pts = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0], [-1, 0, 0], [0, -1, 0]], float)
+    pm = PreparedMesh(pv.PolyData.from_regular_faces(pts, np.array([[0, 1, 2], [0, 4, 3]])))
+    v = int(np.argmin(np.linalg.norm(pm.points, axis=1)))
+    first = int(np.flatnonzero((pm.faces == v).any(axis=1))[0])
+    np.testing.assert_allclose(pm.normals[v], pm.face_normals[first], atol=1e-12)
+    assert np.all(np.isfinite(pm.normals))
+
+
+def test_a_flat_open_sheet_keeps_its_winding():
+    plane = pv.Plane(i_resolution=3, j_resolution=3).triangulate()
+    pm = PreparedMesh(plane)
+    np.testing.assert_allclose(pm.normals, np.tile([0, 0, 1.0], (pm.n_points, 1)), atol=1e-12)
+    flipped = pv.PolyData.from_regular_faces(plane.points, plane.regular_faces[:, ::-1])
+    np.testing.assert_allclose(PreparedMesh(flipped).normals[:, 2], -1.0, atol=1e-12)
+
+
+def test_input_ids_map_back():
+    mesh = pv.Sphere(theta_resolution=8, phi_resolution=8)
+    pm = PreparedMesh(mesh)
+    ids = pm.map_input_ids(pm.input_point_ids)
+    assert ids.dtype == np.int64 and ids.tolist() == list(range(pm.n_points))
+    np.testing.assert_allclose(mesh.points[pm.input_point_ids], pm.points)

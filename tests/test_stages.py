@@ -766,3 +766,87 @@ def test_merge_lights_pairs_the_closest_and_keeps_their_sum():
     strong = [a.replace(intensity=80.0), b.replace(intensity=80.0)]
     assert cv.solver.merge_lights(strong, 1)[0].intensity == cv.spotlight.MAX_INTENSITY
     assert cv.solver.merge_lights([a, b], 0) != [a, b] and cv.solver.merge_lights([a], 3) == [a]
+
+
+# -- edge cases the mutation run found untested ---------------------------------------------------
+def test_bin_counts_for_tiny_spheres():
+    assert len(equal_area_bins(6)) == 6  # 2 bands x 3 slices, the least the solver allows
+    assert len(equal_area_bins(2)) == 6
+    assert len(equal_area_bins(400)) == 11 * 36
+
+
+def test_attenuation_is_finite_for_directions_rounded_past_unit():
+    d = np.array([[1.0, 0, 0], [-1.0000000000000002, 0, 0], [1.0000000000000002, 0, 0]])
+    s = LightSphere(np.zeros(3), 1.0, d, np.ones(3))
+    s.attenuate(0)
+    np.testing.assert_allclose(s.scores, [0.0, 1 - np.exp(-((180 / 40) ** 2)), 0.0], atol=1e-12)
+
+
+def test_no_hot_spot_when_the_best_bin_scores_zero():
+    s = np.full(400, -1.0)
+    s[0] = 0.0
+    assert LightSphere(np.zeros(3), 1.0, equal_area_bins(400), s).hot_spot_ratio() == np.inf
+
+
+def test_initial_light_covers_the_half_share_vertices():
+    center = np.array([1.0, -2.0, 0.5])
+    dirs = equal_area_bins(100)
+    pts = center + np.array([[0.1, 0, 0], [0, 0.1, 0], [-0.3, 0, 0.2]])
+    contrib = np.zeros((3, len(dirs)))
+    contrib[:, 7] = [1.0, 0.5, 0.2]  # exactly half counts as a main contributor
+    s = LightSphere(center, 2.0, dirs, contrib.sum(axis=0), pts, contrib)
+    light = s.initial_light(7, intensity=0.35)
+    np.testing.assert_allclose(light.position, center + 2.0 * dirs[7])
+    np.testing.assert_allclose(light.focal_point, pts[:2].mean(axis=0), atol=1e-12)
+    assert light.intensity == 0.35
+    to = pts[:2] - light.position
+    spread = np.degrees(np.arccos(to @ light.direction / np.linalg.norm(to, axis=1))).max()
+    assert light.cone_angle == pytest.approx(max(5.0, 1.3 * spread + 2.0))
+    paper = s.initial_light(7, aim="center")
+    np.testing.assert_allclose(paper.focal_point, center)
+    # nobody scored the bin: aim at all the points; a single point gets the 5 degree floor
+    contrib[:, 7] = 0.0
+    nobody = LightSphere(center, 2.0, dirs, contrib.sum(axis=0), pts, contrib)
+    np.testing.assert_allclose(nobody.initial_light(7).focal_point, pts.mean(axis=0), atol=1e-12)
+    one = LightSphere(center, 2.0, dirs, np.ones(len(dirs)), pts[:1], np.ones((1, len(dirs))))
+    assert one.initial_light(7).cone_angle == 5.0
+    # hits spread wide around a near light: the cone stops at 60 degrees
+    ring = center + 1.9 * np.array([[1.0, 0, 0], [-1, 0, 0], [0, 1, 0], [0, -1, 0]])
+    wide = LightSphere(center, 2.0, dirs, np.ones(len(dirs)), ring, np.ones((4, len(dirs))))
+    assert wide.initial_light(int(np.argmax(dirs[:, 2]))).cone_angle == 60.0
+
+
+def test_charts_are_orthonormal_and_a_light_at_the_centre_keeps_its_place():
+    params = RigParameters(RIG, FRAME, ALL_DOFS)
+    for light in params.lights:
+        for chart in (light.pos_chart, light.dir_chart):
+            np.testing.assert_allclose(chart @ chart.T, np.eye(3), atol=1e-12)
+        np.testing.assert_allclose(light.dir_chart[0], light.source.direction, atol=1e-12)
+    centre = cv.Spotlight(position=SPHERE.center, focal_point=(1, 0, 0), cone_angle=40)
+    p = RigParameters([centre], FRAME, ALL_DOFS[:1])
+    assert [k for _, k, _ in p.slots] == ["direction", "direction", "intensity", "cone"]
+    x = p.x0() + 0.1
+    moved = p.spotlights(x)[0]
+    np.testing.assert_allclose(moved.position, SPHERE.center, atol=1e-12)
+    assert moved.direction @ centre.direction < 0.9999
+
+
+def test_barrier_slope_is_zero_on_its_boundary_and_softness_reaches_the_backend():
+    lights = [s.replace(intensity=0.5) for s in RIG]
+    obj = Objective(small_problem(), RigParameters(lights, FRAME, [{"intensity"}] * 3))
+
+    def data_only(z):
+        return obj.value_and_grad(z, 0.0, 1e-3)[0] - 0.2 * obj.barrier(z)
+
+    x = np.array([0.0, 1.0, 0.5])
+    _, g = obj.value_and_grad(x, 0.0, 1e-3)
+    fd = finite_diff(data_only, np.array([1e-6 * 2, 1.0 - 2e-6, 0.5]), 1e-6)
+    np.testing.assert_allclose(g[:2], fd[:2], rtol=1e-3, atol=1e-6)  # the data terms' only
+    narrow = [RIG[0].replace(cone_angle=10.0)]  # its edge crosses the sphere
+    cone = Objective(small_problem(), RigParameters(narrow, FRAME, ALL_DOFS[:1]))
+    x = cone.params.x0()
+    assert cone(x, 0.05) != cone(x)
+    assert cone(x, 0.05) == pytest.approx(cone.value_and_grad(x, 0.05, 0.0)[0], rel=1e-12)
+    np.testing.assert_allclose(
+        cone.terms(x, 0.05)[:2], cone.backend.data_terms(cone.params.arrays(x)[0], 0.05)
+    )
