@@ -149,7 +149,7 @@ def main(argv=None) -> int:
         failed = [line for line in run.stdout.splitlines() if line.startswith("FAILED")]
         print(f"{name} ({what}): {len(failed)} failing tests")
         for line in failed:
-            print("  " + line.split(" - ")[0])
+            print("  " + line[:220])
         if run.returncode != 1:
             unnoticed.append(name)
             print(f"  NOT CAUGHT (pytest exit {run.returncode})\n" + run.stdout[-2000:])

@@ -25,7 +25,7 @@ def unavailable(reason: str, need: str) -> None:
     """
     if os.environ.get("CI", "").lower() == "true":
         pytest.fail(f"{reason}; CI=true requires {need}")
-    pytest.skip(reason)
+    pytest.skip(reason, allow_module_level=True)
 
 
 def skip_without_gl(exc: Exception) -> None:

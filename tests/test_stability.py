@@ -472,3 +472,17 @@ def test_new_spotlights_are_modelled_with_their_cone_in_an_omni_scene():
     d.paint(bright_patch(d, 0.2), "bright")
     res = d.solve(max_new_lights=1)
     assert res.effects.cone  # the solve's objective models the cone a new light has
+
+
+def test_a_missing_gl_context_fails_under_ci(monkeypatch):
+    from crayon_vtk.errors import BackendUnavailableError
+
+    from .conftest import skip_without_gl
+
+    exc = BackendUnavailableError("no OpenGL context could be created (vtkEGLRenderWindow)")
+    monkeypatch.setenv("CI", "true")
+    with pytest.raises(pytest.fail.Exception, match="CI=true requires an OpenGL context"):
+        skip_without_gl(exc)
+    monkeypatch.setenv("CI", "false")
+    with pytest.raises(pytest.skip.Exception, match="no GL context"):
+        skip_without_gl(exc)
