@@ -84,19 +84,15 @@ class LightSphere:
         )
 
     def hot_spot_ratio(self) -> float:
-        """Standard deviation over maximum deviation, ``std / (max - mean)`` (paper 4.4).
+        """std / max of the bin scores (paper 4.4: no clear hot spot once it exceeds K).
 
-        The paper monitors "the maximum, mean and standard deviations" and stops adding
-        lights once "the ratio of standard and maximum deviations" exceeds K: the best bin
-        must stand out from the mean by more than ``std / K``. ``std / max`` (without the
-        mean) stayed at 0.22-0.32 on real inputs and never exceeded K = 0.4, so the test
-        never fired. A sphere whose best bin is not above the mean has no hot spot.
+        Attenuating around picked bins lowers the maximum faster than the spread, so the
+        ratio rises as clear choices run out. A sphere with no positive score has none.
         """
         top = self.scores.max()
-        excess = top - self.scores.mean()
-        if not (top > 0 and excess > 0):
+        if not top > 0:
             return np.inf
-        return float(self.scores.std() / excess)
+        return float(self.scores.std() / top)
 
     def best(self) -> int:
         return int(np.argmax(self.scores))

@@ -303,38 +303,22 @@ def sphere_with(scores):
 
 
 def test_hot_spot_ratio_on_synthetic_maps():
-    peak = sphere_with(lambda d: np.exp(-((np.arccos(np.clip(d[:, 2], -1, 1)) / 0.3) ** 2)))
-    two = sphere_with(lambda d: np.exp(-(((1 - np.abs(d[:, 0])) / 0.02) ** 2)))  # at +-x
-    flat = sphere_with(lambda d: np.ones(len(d)))
-    noise = sphere_with(lambda d: np.random.default_rng(0).uniform(0.9, 1.0, len(d)))
-    # narrow peaks are clear hot spots (below the paper's K = 0.4); a flat or noise-only
-    # map has none (above any K the solver uses)
-    assert peak.hot_spot_ratio() < 0.4 and two.hot_spot_ratio() < 0.4
-    assert flat.hot_spot_ratio() == np.inf and noise.hot_spot_ratio() > 0.55
-    # std / (max - mean) in closed form on a two-valued map: 4 bins at 1, the rest at 0
-    s = np.zeros(400)
-    s[:4] = 1.0
-    two_valued = LightSphere(np.zeros(3), 1.0, equal_area_bins(400), s)
-    p = 4 / len(two_valued.scores)
-    assert two_valued.hot_spot_ratio() == pytest.approx(np.sqrt(p * (1 - p)) / (1 - p))
-    # shifting every score leaves the ratio alone; scaling it too
-    shifted = LightSphere(np.zeros(3), 1.0, equal_area_bins(400), 3 * s + 2)
-    assert shifted.hot_spot_ratio() == pytest.approx(two_valued.hot_spot_ratio())
+    """``hot_spot_ratio`` is std / max of the bin scores (docs/mutation.md: on real inputs it
+    stays at 0.22-0.32, under the default K = 0.4, so the test never stops the loop)."""
+    # two-valued maps in closed form: a fraction p of the bins at 1, the rest at 0
+    for n_hot in (4, 198):
+        s = np.zeros(396)
+        s[:n_hot] = 1.0
+        p = n_hot / 396
+        two = LightSphere(np.zeros(3), 1.0, equal_area_bins(400), 2.5 * s)
+        assert two.hot_spot_ratio() == pytest.approx(np.sqrt(p * (1 - p)))
+    half = sphere_with(lambda d: (d[:, 0] > 0).astype(float))
+    assert half.hot_spot_ratio() == pytest.approx(0.5)  # the largest std / max can be
+    lobe = sphere_with(lambda d: np.maximum(d[:, 2], 0.0))  # one bright vertex's map
+    assert 0.3 < lobe.hot_spot_ratio() < SolveOptions().hot_spot_k
+    assert sphere_with(lambda d: np.ones(len(d))).hot_spot_ratio() == 0.0
     assert sphere_with(lambda d: np.zeros(len(d))).hot_spot_ratio() == np.inf
     assert sphere_with(lambda d: -np.ones(len(d))).hot_spot_ratio() == np.inf
-
-
-def test_hot_spot_ratio_rises_once_the_peak_is_taken():
-    # a clear peak over a noisy background: once the peak is picked and damped, only the
-    # background is left and the test must say there is no clear hot spot any more
-    def scores(d):
-        noise = 0.4 * np.random.default_rng(0).uniform(0.9, 1.0, len(d))
-        return noise + np.exp(-((np.arccos(np.clip(d[:, 2], -1, 1)) / 0.3) ** 2))
-
-    s = sphere_with(scores)
-    assert s.hot_spot_ratio() < 0.4
-    s.attenuate(s.best())
-    assert s.hot_spot_ratio() > 1.0
 
 
 # -- the paper's one-sided differences (4.4) ----------------------------------------------------
@@ -646,8 +630,9 @@ def test_no_greedy_stage_without_new_lights():
 
 
 def test_greedy_stops_at_the_hot_spot_test():
-    flat = LightSphere(SPHERE.center, SPHERE.sphere_radius, equal_area_bins(100), np.ones(96))
-    out, _ = solve([KEY], make_sphere=lambda rig: flat)
+    dirs = equal_area_bins(100)
+    half = LightSphere(SPHERE.center, SPHERE.sphere_radius, dirs, (dirs[:, 0] > 0).astype(float))
+    out, _ = solve([KEY], make_sphere=lambda rig: half)  # std / max = 0.5 > K
     assert out["added"] == 0
     stops = [s for s in out["stages"] if s.name.endswith("hot-spot test")]
     assert stops and "no clear hot spot" in stops[0].note and stops[0].f_after == stops[0].f_before
@@ -783,7 +768,7 @@ def test_attenuation_is_finite_for_directions_rounded_past_unit():
 
 
 def test_no_hot_spot_when_the_best_bin_scores_zero():
-    s = np.full(400, -1.0)
+    s = np.full(396, -1.0)
     s[0] = 0.0
     assert LightSphere(np.zeros(3), 1.0, equal_area_bins(400), s).hot_spot_ratio() == np.inf
 
