@@ -56,11 +56,10 @@ QUICK_SEEDS = 3
 
 #: Quality floors of quick mode, on the mean over its six cases (never on time): the
 #: closed-form baseline's numbers on the same cases plus a margin (baseline: compliance
-#: 0.901, rel. GT error 0.878, change outside 0.185). Measured at this commit (fast / paper):
-#: the solver 0.993 / 0.966-0.984, 0.750-0.815 / 0.681-0.822, 0.188-0.191 / 0.156-0.177 (K =
-#: 0.4 and 0.55); without the greedy stage the change outside rises to 0.226 (fast) and the
-#: paper method's compliance falls to 0.952; new lights aimed at the centre give a rel. GT
-#: error of 0.920 (fast). Each of those breaks a floor here (benchmarks/README.md).
+#: 0.901, rel. GT error 0.878, change outside 0.185). The solver as is (fast / paper): 0.994 /
+#: 0.987, 0.769 / 0.842, 0.171 / 0.166. Without the greedy stage the change outside rises to
+#: 0.226 (fast) and the paper method's compliance falls to 0.952; new lights aimed at the
+#: centre give a rel. GT error of 0.915 (fast). Each breaks a floor (benchmarks/README.md).
 FLOORS = {
     "fast": {"compliance": 0.97, "rel_gt_error": 0.85, "change_outside": 0.205},
     "paper": {"compliance": 0.96, "rel_gt_error": 0.85, "change_outside": 0.205},
