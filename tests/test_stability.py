@@ -50,12 +50,21 @@ def state(d):
     )
 
 
-def assert_finite_rig(lights):
+def assert_finite_rig(lights, objective=0.0):
+    """Every light's numbers finite and in range, and the solve's objective finite."""
+    assert np.isfinite(objective), objective
     for s in lights:
         values = np.r_[s.position, s.focal_point, s.intensity, s.cone_angle, s.exponent]
         assert np.all(np.isfinite(values))
         assert abs(s.intensity) <= cv.spotlight.MAX_INTENSITY
         assert 0 < s.cone_angle <= 180
+
+
+def assert_never_increases(history, tol=PRUNE_TOLERANCE):
+    """f after each accepted stage is at most the one before, within pruning's allowance
+    (``staged_solve`` keeps a pruned rig when f rises by at most ``PRUNE_TOLERANCE``)."""
+    rises = np.diff(np.asarray(history, float))
+    assert np.all(rises <= tol), history
 
 
 # -- lights and parameters --------------------------------------------------------------------
@@ -114,7 +123,7 @@ def test_light_on_a_vertex_and_inside_the_model():
     assert np.all(np.isfinite(d.intensities()))
     d.paint(np.arange(40), "bright")
     res = d.solve()
-    assert_finite_rig(d.lights) and np.isfinite(res.objective)
+    assert_finite_rig(d.lights, res.objective)
 
 
 def bright_patch(d, frac=0.3):
@@ -149,7 +158,7 @@ def test_direction_pointing_away_and_five_lights_at_one_spot():
     d = cv.LightDesigner(SPHERE, lights=[away] + stack)
     d.paint(bright_patch(d), "bright")
     res = d.solve()
-    assert_finite_rig(d.lights) and np.isfinite(res.objective)
+    assert_finite_rig(d.lights, res.objective)
     d.lights = stack
     d.paint(bright_patch(d), "bright")
     d.solve(max_lights=2)
@@ -165,8 +174,12 @@ def test_intensities_at_and_beyond_the_barrier(intensity, method):
     d = cv.LightDesigner(SPHERE, lights=[s])
     d.paint(bright_patch(d), "bright")
     res = d.solve(method=method)
-    assert_finite_rig(d.lights) and np.isfinite(res.objective)
-    assert np.all(np.diff(res.history) <= PRUNE_TOLERANCE)
+    assert_finite_rig(d.lights, res.objective)
+    assert_never_increases(res.history)
+    # the barrier (paper 4.2) brings every intensity back into [0, 1]: exactly for "fast"
+    # (bounds), within 0.02 for "paper", whose barrier is a penalty (measured: 1.0115 from 50)
+    top = 1.0 if method == "fast" else 1.02
+    assert res.accepted and all(abs(s.intensity) <= top for s in d.lights), d.lights
 
 
 # -- geometry ---------------------------------------------------------------------------------
@@ -206,7 +219,7 @@ def test_hard_geometry_prepares_and_solves(make):
     assert np.all((pm.k >= 0.1) & (pm.k <= 1))
     d.paint(np.arange(min(3, pm.n_points)), "bright")
     res = d.solve()
-    assert_finite_rig(d.lights) and np.isfinite(res.objective)
+    assert_finite_rig(d.lights, res.objective)
 
 
 @pytest.mark.parametrize("scale,offset", [(1e-6, 0.0), (1e6, 0.0), (1.0, 1e6), (1e-6, 1e6 * 1e-6)])
@@ -271,7 +284,7 @@ def test_one_pixel_stroke_and_stroke_over_everything(view):
     facing = SPHERE.normals @ (np.asarray(p.camera.position) - SPHERE.center) > 0.2
     assert np.mean(np.isin(np.flatnonzero(facing), ids)) > 0.8  # the visible side (rims are grazed)
     res = d.solve()
-    assert_finite_rig(d.lights) and np.isfinite(res.objective)
+    assert_finite_rig(d.lights, res.objective)
 
 
 def test_retraced_100_times_is_stable():
@@ -280,7 +293,7 @@ def test_retraced_100_times_is_stable():
     for _ in range(100):
         d.paint(ids, "bright")
     res = d.solve()
-    assert_finite_rig(d.lights) and np.isfinite(res.objective)
+    assert_finite_rig(d.lights, res.objective)
     assert max(s.strength.max() for s in d._history[-1].input) <= cv.strokes.MAX_STRENGTH
 
 
@@ -425,7 +438,7 @@ def test_random_inputs_solve_stably_and_deterministically(seed, n_strokes, metho
             results.append(None)
             continue
         assert np.isfinite(res.objective) and all(np.isfinite(res.history))
-        assert np.all(np.diff(res.history) <= PRUNE_TOLERANCE)
+        assert_never_increases(res.history)
         assert_finite_rig(d.lights)
         if not res.accepted:
             assert state(d) == before
@@ -462,3 +475,17 @@ def test_new_spotlights_are_modelled_with_their_cone_in_an_omni_scene():
     d.paint(bright_patch(d, 0.2), "bright")
     res = d.solve(max_new_lights=1)
     assert res.effects.cone  # the solve's objective models the cone a new light has
+
+
+def test_a_missing_gl_context_fails_under_ci(monkeypatch):
+    from crayon_vtk.errors import BackendUnavailableError
+
+    from .conftest import skip_without_gl
+
+    exc = BackendUnavailableError("no OpenGL context could be created (vtkEGLRenderWindow)")
+    monkeypatch.setenv("CI", "true")
+    with pytest.raises(pytest.fail.Exception, match="CI=true requires an OpenGL context"):
+        skip_without_gl(exc)
+    monkeypatch.setenv("CI", "false")
+    with pytest.raises(pytest.skip.Exception, match="no GL context"):
+        skip_without_gl(exc)
