@@ -57,12 +57,6 @@ def _no_falloff():
     _replace_everywhere(original, step_only)
 
 
-def _no_hot_spot_test():
-    from crayon_vtk.light_sphere import LightSphere
-
-    LightSphere.hot_spot_ratio = lambda self: 0.0  # always "a clear hot spot"
-
-
 def _central_differences():
     from crayon_vtk import solver
 
@@ -105,7 +99,6 @@ def _solve_default(**changes):
 BREAKS = {
     "uniform-srn": ("SRN replaced by uniform sampling", _uniform_srn, FAST_TESTS),
     "no-falloff": ("target field's falloff removed", _no_falloff, FAST_TESTS),
-    "no-hot-spot-test": ("hot-spot test removed", _no_hot_spot_test, FAST_TESTS),
     "central-differences": (
         "one-sided rules replaced by central differences",
         _central_differences,

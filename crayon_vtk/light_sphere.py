@@ -1,4 +1,4 @@
-"""The sphere of lights (paper 4.3): scored bins, hot-spot tests, initial lights."""
+"""The sphere of lights (paper 4.3): scored bins, the best bin, initial lights."""
 
 from __future__ import annotations
 
@@ -93,16 +93,10 @@ class LightSphere:
             bool(subtractive),
         )
 
-    def hot_spot_ratio(self) -> float:
-        """std / max of the bin scores (paper 4.4: no clear hot spot once it exceeds K).
-
-        Attenuating around picked bins lowers the maximum faster than the spread, so the
-        ratio rises as clear choices run out. A sphere with no positive score has none.
-        """
-        top = self.scores.max()
-        if not top > 0:
-            return np.inf
-        return float(self.scores.std() / top)
+    @property
+    def exhausted(self) -> bool:
+        """No bin scores above 0: no light here can help any painted vertex."""
+        return not self.scores.max() > 0
 
     def best(self) -> int:
         return int(np.argmax(self.scores))

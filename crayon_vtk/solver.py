@@ -40,8 +40,6 @@ class SolveOptions:
         within half of it; otherwise it competes with new lights as a candidate.
     max_new_lights : int, default: 5
         Lights the greedy stage may add (paper 4.4).
-    hot_spot_k : float, default: 0.4
-        K: the greedy stage stops when std/max of the bin scores exceeds it (paper 4.4).
     n_bins : int, default: 400
         Bins of the sphere of lights (paper 4.3).
     n_other : int, default: 2000
@@ -105,7 +103,6 @@ class SolveOptions:
     compliance_margin: float = 0.25
     retain_tolerance: float = 0.08
     max_new_lights: int = 5
-    hot_spot_k: float = 0.4
     n_bins: int = 400
     n_other: int = 2000
     max_hits: int = 2000
@@ -171,7 +168,6 @@ class SolveOptions:
             "threshold",
             "compliance_floor",
             "compliance_margin",
-            "hot_spot_k",
             "tol",
             "cg_gtol",
             "abs_eps",
@@ -473,8 +469,11 @@ def add_lights(run: _Solve, start: Candidate, label: str) -> Candidate:
     """The greedy stage (paper 4.4): add the hot-spot light of the sphere of lights with all
     its DOFs (lights added before it: intensity only; the rig it started from: fixed, or
     dimming only without subtractive lights); delete it if f does not fall by ``min_gain``,
-    else freeze it to intensity; until success, ``max_new_lights``, no clear hot spot, or
-    ``max_deletions_in_a_row`` deletions (the paper's thrashing)."""
+    else freeze it to intensity; until success, ``max_new_lights``, a sphere with no bin
+    scoring, or ``max_deletions_in_a_row`` deletions (the paper's thrashing). The paper's
+    hot-spot test (std/max of the scores above K = 0.4) is not used: measured on real inputs
+    the ratio stays at 0.22-0.32 and falls after each pick, so it never stopped the loop
+    (docs/mutation.md)."""
     opts = run.options
     run.progress(f"scoring the sphere of lights ({label})", 0.2)
     sphere = run.problem.score_sphere(run.backend, start.lights)
@@ -482,10 +481,9 @@ def add_lights(run: _Solve, start: Candidate, label: str) -> Candidate:
     added = attempts = deleted_in_a_row = 0
     success, path = False, list(start.path)
     while added < opts.max_new_lights and attempts < opts.max_new_lights + 2:
-        ratio = sphere.hot_spot_ratio()
-        if ratio > opts.hot_spot_k:
-            note = f"no clear hot spot (std/max = {ratio:.2f} > K)"
-            run.stages.append(StageReport(f"{label}: hot-spot test", f, f, 0, 0.0, False, note))
+        if sphere.exhausted:
+            note = "no bin of the sphere of lights scores above 0"
+            run.stages.append(StageReport(f"{label}: sphere exhausted", f, f, 0, 0.0, False, note))
             break
         b = sphere.best()
         new = sphere.initial_light(b, aim=opts.aim, spots=opts.spots)

@@ -274,11 +274,11 @@ def test_initial_light_aims_at_the_hits_or_the_centre():
     nrm = np.tile([0, 0, 1.0], (3, 1))
     s = LightSphere.score(np.zeros(3), 3.0, pts, nrm, np.ones(3), 100)
     b = s.best()
-    paper = s.initial_light(b, aim="center", intensity=0.3)
+    paper = s.initial_light(b, aim="center", intensity=0.3, spots="hard")
     np.testing.assert_allclose(paper.position, 3.0 * s.directions[b])
     np.testing.assert_allclose(paper.focal_point, 0.0, atol=1e-12)
     assert paper.cone_angle == 10.0 and paper.intensity == 0.3
-    aimed = s.initial_light(b)
+    aimed = s.initial_light(b, spots="hard")
     np.testing.assert_allclose(aimed.focal_point, pts.mean(axis=0), atol=1e-12)
     to = pts - aimed.position
     ang = np.degrees(np.arccos(to @ aimed.direction / np.linalg.norm(to, axis=1)))
@@ -302,23 +302,10 @@ def sphere_with(scores):
     return LightSphere(np.zeros(3), 1.0, d, np.asarray(scores(d), float))
 
 
-def test_hot_spot_ratio_on_synthetic_maps():
-    """``hot_spot_ratio`` is std / max of the bin scores (docs/mutation.md: on real inputs it
-    stays at 0.22-0.32, under the default K = 0.4, so the test never stops the loop)."""
-    # two-valued maps in closed form: a fraction p of the bins at 1, the rest at 0
-    for n_hot in (4, 198):
-        s = np.zeros(396)
-        s[:n_hot] = 1.0
-        p = n_hot / 396
-        two = LightSphere(np.zeros(3), 1.0, equal_area_bins(400), 2.5 * s)
-        assert two.hot_spot_ratio() == pytest.approx(np.sqrt(p * (1 - p)))
-    half = sphere_with(lambda d: (d[:, 0] > 0).astype(float))
-    assert half.hot_spot_ratio() == pytest.approx(0.5)  # the largest std / max can be
-    lobe = sphere_with(lambda d: np.maximum(d[:, 2], 0.0))  # one bright vertex's map
-    assert 0.3 < lobe.hot_spot_ratio() < SolveOptions().hot_spot_k
-    assert sphere_with(lambda d: np.ones(len(d))).hot_spot_ratio() == 0.0
-    assert sphere_with(lambda d: np.zeros(len(d))).hot_spot_ratio() == np.inf
-    assert sphere_with(lambda d: -np.ones(len(d))).hot_spot_ratio() == np.inf
+def test_an_exhausted_sphere_has_no_bin_to_offer():
+    assert sphere_with(lambda d: np.zeros(len(d))).exhausted
+    assert sphere_with(lambda d: -np.ones(len(d))).exhausted
+    assert not sphere_with(lambda d: np.maximum(d[:, 2], 0.0)).exhausted
 
 
 # -- the paper's one-sided differences (4.4) ----------------------------------------------------
@@ -602,13 +589,34 @@ def patch_problem(rig, target=0.8, patch_axis=(1.0, 0.0, 0.0)):
     return backend, hits, make_sphere, comply
 
 
+class _Problem:
+    """The two hooks ``staged_solve`` asks of a ``SolveProblem``, over hand-made pieces."""
+
+    prepared = SPHERE
+
+    def __init__(self, make_sphere, comply):
+        self.make_sphere, self.comply = make_sphere, comply
+
+    def score_sphere(self, backend, rig):
+        return self.make_sphere(rig)
+
+    def compliance(self, backend, rig):
+        return self.comply(rig)
+
+
 def solve(rig, options=None, make_sphere=None, **kw):
+    """``staged_solve`` on the patch problem; its StagedResult's fields as a dict."""
     backend, hits, sphere, comply = patch_problem(rig, **kw)
     dofs = [{k: True for k in cv.objective.DOF_KINDS} for _ in rig]
     out = cv.solver.staged_solve(
-        rig, dofs, FRAME, backend, make_sphere or sphere, options or SolveOptions(), comply
+        rig,
+        dofs,
+        frame=FRAME,
+        backend=backend,
+        problem=_Problem(make_sphere or sphere, comply),
+        options=options or SolveOptions(spots="hard"),
     )
-    return out, hits
+    return vars(out), hits
 
 
 def test_greedy_adds_a_light_that_faces_the_stroke():
@@ -629,13 +637,13 @@ def test_no_greedy_stage_without_new_lights():
     assert not out["success"] and any("threshold" in w or "strokes" in w for w in out["warnings"])
 
 
-def test_greedy_stops_at_the_hot_spot_test():
+def test_greedy_stops_when_no_bin_scores():
     dirs = equal_area_bins(100)
-    half = LightSphere(SPHERE.center, SPHERE.sphere_radius, dirs, (dirs[:, 0] > 0).astype(float))
-    out, _ = solve([KEY], make_sphere=lambda rig: half)  # std / max = 0.5 > K
+    empty = LightSphere(SPHERE.center, SPHERE.sphere_radius, dirs, np.zeros(len(dirs)))
+    out, _ = solve([KEY], make_sphere=lambda rig: empty)
     assert out["added"] == 0
-    stops = [s for s in out["stages"] if s.name.endswith("hot-spot test")]
-    assert stops and "no clear hot spot" in stops[0].note and stops[0].f_after == stops[0].f_before
+    stops = [s for s in out["stages"] if s.name.endswith("sphere exhausted")]
+    assert stops and stops[0].f_after == stops[0].f_before
 
 
 def test_greedy_deletes_useless_lights_and_stops_thrashing():
@@ -681,13 +689,14 @@ def test_stage_one_alone_when_it_keeps_the_rest():
     backend, make_sphere = moved_key_problem()
     dofs = [{k: True for k in cv.objective.DOF_KINDS}]
     opts = SolveOptions(threshold=0.02)
+    problem = _Problem(make_sphere, lambda r: ({}, True))
     out = cv.solver.staged_solve(
-        [KEY], dofs, FRAME, backend, make_sphere, opts, lambda r: ({}, True)
+        [KEY], dofs, frame=FRAME, backend=backend, problem=problem, options=opts
     )
-    first = out["stages"][0]
+    first = out.stages[0]
     assert first.name == "move existing lights" and first.accepted
-    assert first.f_after < 0.5 * first.f_before and out["added"] == 0
-    assert out["lights"][0].position != KEY.position and out["success"]
+    assert first.f_after < 0.5 * first.f_before and out.added == 0
+    assert out.lights[0].position != KEY.position and out.success
 
 
 @pytest.mark.parametrize("method", ["fast", "paper"])
@@ -720,7 +729,6 @@ def test_minimize_stage_decreases_f_and_returns_the_best_point(method):
         ("min_gain", float("nan")),
         ("stage1_dofs", ("position", "colour")),
         ("threshold", -0.1),
-        ("hot_spot_k", float("inf")),
         ("fd_step", "small"),
     ],
 )
@@ -731,26 +739,34 @@ def test_solve_options_reject_bad_values(field, value):
 
 def test_solve_options_defaults_are_the_papers():
     o = SolveOptions()
-    assert (o.threshold, o.max_new_lights, o.n_bins, o.hot_spot_k) == (0.2, 5, 400, o.hot_spot_k)
-    assert 0 < o.hot_spot_k < 1 and o.aim == "hits" and o.method == "fast"
+    assert (o.threshold, o.max_new_lights, o.n_bins) == (0.2, 5, 400)
+    assert o.aim == "hits" and o.method == "fast" and not hasattr(o, "hot_spot_k")
+
+
+#: Sphere radius for merge_lights: 1 makes its distance the plain |p_i - p_j| + (1 - cos).
+R_MERGE = 1.0
 
 
 def test_merge_lights_pairs_the_closest_and_keeps_their_sum():
     a = cv.Spotlight(position=(1, 0, 0), focal_point=(0, 0, 0), intensity=0.3, cone_angle=20)
     b = cv.Spotlight(position=(1, 0.2, 0), focal_point=(0, 0, 0), intensity=0.1, cone_angle=35)
     far = cv.Spotlight(position=(-1, 0, 0), focal_point=(0, 0, 0), intensity=0.5, cone_angle=10)
-    out = cv.solver.merge_lights([a, far, b], 2)
+    out = cv.solver.merge_lights([a, far, b], 2, radius=R_MERGE)
     assert len(out) == 2 and far in out
     m = out[-1]
     np.testing.assert_allclose(
         m.position, (0.75 * np.array(a.position) + 0.25 * np.array(b.position))
     )
     assert m.intensity == pytest.approx(0.4) and m.cone_angle == 35
-    one = cv.solver.merge_lights([a, far, b], 1)
+    one = cv.solver.merge_lights([a, far, b], 1, radius=R_MERGE)
     assert len(one) == 1 and one[0].intensity == pytest.approx(0.9)
     strong = [a.replace(intensity=80.0), b.replace(intensity=80.0)]
-    assert cv.solver.merge_lights(strong, 1)[0].intensity == cv.spotlight.MAX_INTENSITY
-    assert cv.solver.merge_lights([a, b], 0) != [a, b] and cv.solver.merge_lights([a], 3) == [a]
+    assert (
+        cv.solver.merge_lights(strong, 1, radius=R_MERGE)[0].intensity == cv.spotlight.MAX_INTENSITY
+    )
+    assert cv.solver.merge_lights([a, b], 0, radius=R_MERGE) != [a, b] and cv.solver.merge_lights(
+        [a], 3, radius=R_MERGE
+    ) == [a]
 
 
 # -- edge cases the mutation run found untested ---------------------------------------------------
@@ -767,12 +783,6 @@ def test_attenuation_is_finite_for_directions_rounded_past_unit():
     np.testing.assert_allclose(s.scores, [0.0, 1 - np.exp(-((180 / 40) ** 2)), 0.0], atol=1e-12)
 
 
-def test_no_hot_spot_when_the_best_bin_scores_zero():
-    s = np.full(396, -1.0)
-    s[0] = 0.0
-    assert LightSphere(np.zeros(3), 1.0, equal_area_bins(400), s).hot_spot_ratio() == np.inf
-
-
 def test_initial_light_covers_the_half_share_vertices():
     center = np.array([1.0, -2.0, 0.5])
     dirs = equal_area_bins(100)
@@ -780,25 +790,27 @@ def test_initial_light_covers_the_half_share_vertices():
     contrib = np.zeros((3, len(dirs)))
     contrib[:, 7] = [1.0, 0.5, 0.2]  # exactly half counts as a main contributor
     s = LightSphere(center, 2.0, dirs, contrib.sum(axis=0), pts, contrib)
-    light = s.initial_light(7, intensity=0.35)
+    light = s.initial_light(7, intensity=0.35, spots="hard")
     np.testing.assert_allclose(light.position, center + 2.0 * dirs[7])
     np.testing.assert_allclose(light.focal_point, pts[:2].mean(axis=0), atol=1e-12)
     assert light.intensity == 0.35
     to = pts[:2] - light.position
     spread = np.degrees(np.arccos(to @ light.direction / np.linalg.norm(to, axis=1))).max()
     assert light.cone_angle == pytest.approx(max(5.0, 1.3 * spread + 2.0))
-    paper = s.initial_light(7, aim="center")
+    paper = s.initial_light(7, aim="center", spots="hard")
     np.testing.assert_allclose(paper.focal_point, center)
     # nobody scored the bin: aim at all the points; a single point gets the 5 degree floor
     contrib[:, 7] = 0.0
     nobody = LightSphere(center, 2.0, dirs, contrib.sum(axis=0), pts, contrib)
-    np.testing.assert_allclose(nobody.initial_light(7).focal_point, pts.mean(axis=0), atol=1e-12)
+    np.testing.assert_allclose(
+        nobody.initial_light(7, spots="hard").focal_point, pts.mean(axis=0), atol=1e-12
+    )
     one = LightSphere(center, 2.0, dirs, np.ones(len(dirs)), pts[:1], np.ones((1, len(dirs))))
-    assert one.initial_light(7).cone_angle == 5.0
+    assert one.initial_light(7, spots="hard").cone_angle == 5.0
     # hits spread wide around a near light: the cone stops at 60 degrees
     ring = center + 1.9 * np.array([[1.0, 0, 0], [-1, 0, 0], [0, 1, 0], [0, -1, 0]])
     wide = LightSphere(center, 2.0, dirs, np.ones(len(dirs)), ring, np.ones((4, len(dirs))))
-    assert wide.initial_light(int(np.argmax(dirs[:, 2]))).cone_angle == 60.0
+    assert wide.initial_light(int(np.argmax(dirs[:, 2])), spots="hard").cone_angle == 60.0
 
 
 def test_charts_are_orthonormal_and_a_light_at_the_centre_keeps_its_place():

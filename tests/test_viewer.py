@@ -10,8 +10,13 @@ import threading
 import numpy as np
 import pytest
 
-pytest.importorskip("pyvistaqt")
-pytest.importorskip("pytestqt")
+from .conftest import unavailable
+
+try:
+    import pytestqt  # noqa: F401
+    import pyvistaqt  # noqa: F401
+except ImportError as exc:  # the 'qt' and 'test' extras
+    unavailable(f"Qt viewer tests need {exc.name}", "pyvistaqt and pytest-qt")
 
 from qtpy import QtCore
 from qtpy.QtTest import QTest
