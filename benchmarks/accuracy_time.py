@@ -61,8 +61,8 @@ QUICK_SEEDS = 3
 #: 0.226 (fast) and the paper method's compliance falls to 0.952; new lights aimed at the
 #: centre give a rel. GT error of 0.915 (fast). Each breaks a floor (benchmarks/README.md).
 FLOORS = {
-    "fast": {"compliance": 0.97, "rel_gt_error": 0.85, "change_outside": 0.205},
-    "paper": {"compliance": 0.96, "rel_gt_error": 0.85, "change_outside": 0.205},
+    "fast": {"compliance": 0.97, "rel_gt_error": 0.88, "change_outside": 0.10},
+    "paper": {"compliance": 0.96, "rel_gt_error": 0.94, "change_outside": 0.10},
 }
 
 

@@ -351,7 +351,8 @@ class StagedResult:
     lights : list of Spotlight, the chosen rig (merged to ``max_lights`` when set)
     dofs : list of dict
     f : float, final exact objective
-    history : list of float, f at the start and after every accepted stage
+    history : list of float, f at the start and after every accepted stage (a merge to
+        ``max_lights`` may raise f, so its f is ``f`` but not in the history)
     stages : list of StageReport
     added, removed : int
     success : bool, threshold, compliance floor and retain tolerance all met
@@ -494,9 +495,11 @@ def add_lights(run: _Solve, start: Candidate, label: str) -> Candidate:
         # lights at hand they stay as they are, else they may only dim; the lights it added
         # keep their intensity free (paper 4.4) and do the local work.
         n_start = len(start.lights)
+        fixed = [  # a light beyond the barrier still dims back to it (paper 4.2)
+            i < n_start and opts.subtractive and abs(s.intensity) <= 1.0 for i, s in enumerate(rig)
+        ]
         kinds = [
-            enabled_kinds(d, set() if i < n_start and opts.subtractive else {"intensity"})
-            for i, d in enumerate(dofs)
+            enabled_kinds(d, set() if fix else {"intensity"}) for d, fix in zip(dofs, fixed)
         ] + [set(DOF_KINDS)]
         caps = [min(abs(s.intensity), 1.0) if i < n_start else 1.0 for i, s in enumerate(rig)]
         trial, f_new, evals, seconds = run.minimize(rig + [new], kinds, caps + [1.0])
@@ -622,9 +625,14 @@ def staged_solve(
         merged = merge_lights(
             best.lights, options.max_lights, radius=problem.prepared.sphere_radius
         )
-        f_merged = run.f(merged)
         dofs = [_all_dofs() for _ in merged]
-        best = Candidate(merged, dofs, f_merged, best.added, best.success, best.path + (f_merged,))
+        # the merged rig is refined with every DOF: merging alone moves the lights off the
+        # strokes they were made for
+        refined, f_merged, evals, seconds = run.minimize(merged, [set(DOF_KINDS)] * len(merged))
+        run.stages.append(
+            StageReport("refine merged lights", run.f(merged), f_merged, evals, seconds, True)
+        )
+        best = Candidate(refined, dofs, f_merged, best.added, best.success, best.path)
         removed += n_before - len(merged)
         warnings.append(f"merged {n_before} lights into {len(merged)} (max_lights)")
     comp, success = run.judge(best.lights, best.f)
@@ -680,7 +688,7 @@ def merge_lights(lights, max_lights: int, *, radius: float):
     >>> [round(s.intensity, 2) for s in merge_lights(rig, 2, radius=5.0)]
     [0.4, 0.5]
     """
-    from .spotlight import MAX_INTENSITY
+    from .spotlight import MAX_INTENSITY, soft_exponent
 
     lights = list(lights)
     while len(lights) > max(1, max_lights):
@@ -699,11 +707,14 @@ def merge_lights(lights, max_lights: int, *, radius: float):
         focal = wa * np.asarray(A.focal_point) + (1 - wa) * np.asarray(B.focal_point)
         if np.allclose(pos, focal):
             focal = pos + A.direction
+        cone = max(A.cone_angle, B.cone_angle)
         merged = A.replace(
             position=pos,
             focal_point=focal,
             intensity=min(A.intensity + B.intensity, MAX_INTENSITY),
-            cone_angle=max(A.cone_angle, B.cone_angle),
+            cone_angle=cone,
+            # a soft pair stays soft: the exponent follows the merged cone
+            exponent=soft_exponent(cone) if A.is_soft or B.is_soft else A.exponent,
         )
         lights = [s for k, s in enumerate(lights) if k not in pair] + [merged]
     return lights
