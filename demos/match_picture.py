@@ -1,9 +1,11 @@
-"""Match a picture: recover the lighting of a pre-rendered image (the paper's Figure 5).
+"""Figure 5: match a picture
+==========================
 
-A picture of the mesh is rendered under a hidden rig of two spotlights (optionally with a
-gamma applied, as if it came from another program), then a designer at the default lighting
-matches it. Writes ``match_picture.png`` (picture | start | result), ``match_lights.json`` and
-``match_camera.json`` into the working directory (or ``--out``).
+Recover the lighting of a pre-rendered image (the paper's Figure 5, on the heptoroid). A
+picture of the mesh is rendered under a hidden rig of two spotlights (optionally with a
+gamma applied, as if it came from another program), then a designer at the default
+lighting matches it. Writes ``match_picture.png`` (picture | start | result),
+``match_lights.json`` and ``match_camera.json`` into the working directory (or ``--out``).
 
 Run headless::
 
@@ -11,9 +13,16 @@ Run headless::
     PYVISTA_OFF_SCREEN=true python demos/match_picture.py --mesh ../shared/meshes/heptoroid.ply
 """
 
+# %%
+# The hidden rig
+# --------------
+# The picture's lighting: the default light swung and dimmed, plus a narrow spot. The
+# designer never sees these lights, only the picture they make.
+
 from __future__ import annotations
 
 import argparse
+import os
 from pathlib import Path
 
 import numpy as np
@@ -51,11 +60,23 @@ def hidden_rig(designer, camera) -> list:
     ]
 
 
+# %%
+# Render the picture, match it, compare
+# -------------------------------------
+# ``match_image`` estimates the picture's tone (gain, gamma), then solves for lights whose
+# render matches it, adding lights at the hot spots of what is still missing.
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--mesh", help="a mesh file (default: the embedded frog skeleton)")
     ap.add_argument("--gamma", type=float, default=1.0, help="gamma applied to the picture")
-    ap.add_argument("--size", type=int, default=400, help="picture width and height in pixels")
+    ap.add_argument(
+        "--size",
+        type=int,
+        default=int(os.environ.get("CRAYON_DEMO_SIZE", "400")),
+        help="picture width and height in pixels",
+    )
     ap.add_argument("--out", default=".", help="output folder (default: the working directory)")
     args = ap.parse_args(argv)
     from crayon_vtk.data import frog_skeleton
@@ -104,4 +125,4 @@ def main(argv=None) -> int:
 
 
 if __name__ == "__main__":
-    raise SystemExit(main())
+    main()
