@@ -29,7 +29,8 @@ BLUE = np.array([40, 90, 255], dtype=np.uint8)
 def parse_args(doc: str, argv=None) -> argparse.Namespace:
     """``--mesh`` (default: the embedded frog skeleton), ``--size``, ``--azimuth``,
     ``--elevation`` (the view: pyvista's isometric one turned) and ``--out``."""
-    ap = argparse.ArgumentParser(description=doc.strip().splitlines()[0])
+    # sphinx-gallery runs the scripts with an empty __doc__
+    ap = argparse.ArgumentParser(description=(doc or "").strip().split("\n")[0])
     ap.add_argument("--mesh", help="a mesh file (default: the embedded frog skeleton)")
     ap.add_argument("--size", type=int, default=DEFAULT_SIZE, help="picture size in pixels")
     ap.add_argument("--azimuth", type=float, default=0.0, help="turn the view (degrees)")

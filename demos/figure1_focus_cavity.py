@@ -3,8 +3,8 @@
 
 The paper's Figure 1 brings the hip's cavity (the acetabulum of the pelvis) into focus: a
 bright stroke inside the dim cavity and dark strokes on the lit surface around it, so the
-eye goes to the cavity and the rest recedes. Here the "cavity" is the dimmest stroke-sized
-region near the middle of the picture and the context is the two lit regions furthest from
+eye goes to the cavity and the rest recedes. Here the "cavity" is a dim stroke-sized region,
+preferring the middle of the picture, and the context is the two lit regions furthest from
 it. Writes ``figure1_focus_cavity.png`` (before | strokes | after) and
 ``figure1_lights.json`` into the working directory.
 

@@ -20,6 +20,7 @@ Run headless::
 import numpy as np
 import pyvista as pv
 from _common import (
+    BACKGROUND,
     camera_for,
     cv,
     load_mesh,
@@ -76,8 +77,9 @@ print(f"wrote {sheet} and {args.out / 'first_steps_lights.json'}")
 # ------------------------------
 # Any pyvista plotter shows the same lighting: ``add_to`` adds the mesh with the designer's
 # material and replaces the light kit by the designed spotlights (``cv.load_lights`` reads
-# the JSON back).
+# the JSON back). Without ``PYVISTA_OFF_SCREEN`` this window is interactive.
 p = pv.Plotter(window_size=(size, size))
+p.set_background(BACKGROUND)
 d.add_to(p)
 p.camera = camera
-p.show()
+p.show(auto_close=False)

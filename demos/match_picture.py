@@ -68,7 +68,7 @@ def hidden_rig(designer, camera) -> list:
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap = argparse.ArgumentParser(description=(__doc__ or "").split("\n")[0])
     ap.add_argument("--mesh", help="a mesh file (default: the embedded frog skeleton)")
     ap.add_argument("--gamma", type=float, default=1.0, help="gamma applied to the picture")
     ap.add_argument(
