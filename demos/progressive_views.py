@@ -54,7 +54,15 @@ def far_from_done(vertex) -> bool:
 # Three views: turn, paint, solve
 # -------------------------------
 # A bright stroke the solve left short of its change is applied again (``repeat_last``), as a
-# user would retrace it.
+# user would retrace it. A result that washes out more than 1% of the view in white is
+# undone (``undo``) and the next dimmest region is tried instead, as a user would.
+
+
+def white_share(camera, seen) -> float:
+    """Share of the vertices seen through ``camera`` at (nearly) pure white."""
+    return float(np.mean(d.intensities(camera=camera)[seen] > 0.98))
+
+
 cameras = []
 for view, turn in enumerate((0.0, 75.0, -75.0)):
     camera = camera_for(d, size, azimuth=args.azimuth + turn, elevation=args.elevation)
@@ -63,26 +71,36 @@ for view, turn in enumerate((0.0, 75.0, -75.0)):
     seen, c = visible_intensity(d, camera, size)
     regions = screen_regions(d, camera, size, seen=seen, intensities=c)
     free = [r for r in regions if far_from_done(r[0])] or regions
-    dim = free[0][0]
     lit = np.array([r[0] for r in free[-max(1, len(free) // 3) :]])
-    lit_one = pick_far_apart(d, lit, [dim])[0]
-    painted = [
-        ("bright", stroke_over(d, dim, camera, size, "bright")),
-        ("dark", stroke_over(d, lit_one, camera, size, "dark")),
-    ]
-    strokes = render(d, camera, size, painted=painted, label=f"view {view + 1}: strokes")
-    start = d.intensities()
-    res = d.solve()
-    if d.intensities()[painted[0][1]].mean() < start[painted[0][1]].mean() + 0.08:
-        res = d.repeat_last()
+    start, rig = d.intensities(), d.lights
+    for attempt, (dim, _, _) in enumerate(free[:3]):
+        lit_one = pick_far_apart(d, lit, [dim])[0]
+        painted = [
+            ("bright", stroke_over(d, dim, camera, size, "bright")),
+            ("dark", stroke_over(d, lit_one, camera, size, "dark")),
+        ]
+        res = d.solve()
+        solves = 1
+        if d.intensities()[painted[0][1]].mean() < start[painted[0][1]].mean() + 0.08:
+            res = d.repeat_last()
+            solves += 1
+        white = white_share(camera, seen)
+        if white <= 0.01 or attempt == 2:
+            break
+        print(f"view {view + 1}: {white:.1%} of the view washed out white: undo, next region")
+        for _ in range(solves):
+            d.undo()
+    strokes = render(
+        d, camera, size, lights=rig, painted=painted, label=f"view {view + 1}: strokes"
+    )
     now = d.intensities()
     done += [(view, pen, ids) for pen, ids in painted]
     kept = ", ".join(
         f"view {v + 1} {pen} {start[ids].mean():.2f}->{now[ids].mean():.2f}" for v, pen, ids in done
     )
     print(
-        f"view {view + 1}: solve {res.seconds:.2f} s, {len(d.lights)} lights; mean intensity "
-        f"of every stroke so far: {kept}"
+        f"view {view + 1}: solve {res.seconds:.2f} s, {len(d.lights)} lights, white "
+        f"{white_share(camera, seen):.1%}; mean intensity of every stroke so far: {kept}"
     )
     after = render(d, camera, size, label=f"view {view + 1}: after, {len(d.lights)} lights")
     save_sheet([before, strokes, after], args.out / f"progressive_view{view + 1}.png")
