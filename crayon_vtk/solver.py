@@ -24,7 +24,7 @@ class SolveOptions:
     method : {"fast", "paper"}, default: "fast"
         ``"paper"``: conjugate gradients with central differences and the paper's one-sided
         rules on the exact objective. ``"fast"``: L-BFGS-B with analytic gradients of a
-        smoothed objective (smooth spot edge sharpened in steps, smoothed |.|), bounds in
+        smoothed objective (smooth spot edge sharpened in steps, smoothed ``|.|``), bounds in
         place of the barrier; every stage is judged on the exact objective.
     threshold : float, default: 0.2
         T_f: success needs f below it (paper 4.4).
@@ -35,7 +35,7 @@ class SolveOptions:
     compliance_margin : float, default: 0.25
         Fraction of the asked change a painted vertex must achieve to count as complying.
     retain_tolerance : float, default: 0.08
-        Success also needs the mean |c - t| over V_other to stay below this: the rest of
+        Success also needs the mean ``|c - t|`` over V_other to stay below this: the rest of
         the model keeps its look. Moving existing lights (stage 1) is kept outright only
         within half of it; otherwise it competes with new lights as a candidate.
     max_new_lights : int, default: 5
@@ -71,7 +71,7 @@ class SolveOptions:
         Widths (cosine units) of the smoothed spot edge, one L-BFGS-B run each (``"fast"``);
         the last 0 is VTK's hard cut-off.
     abs_eps : float, default: 1e-3
-        Smoothing of |.| in the fast method's data terms.
+        Smoothing of ``|.|`` in the fast method's data terms.
     fd_step : float, default: 1e-3
         Central-difference step of the paper method.
     falloff : float, default: 0.05
@@ -408,7 +408,7 @@ class _Solve:
         return self.objective(rig, [set()] * len(rig))(np.zeros(0))
 
     def retain_error(self, rig) -> float:
-        """Mean |c - t| over V_other."""
+        """Mean ``|c - t|`` over V_other."""
         terms = self.objective(rig, [set()] * len(rig)).terms(np.zeros(0))
         return float(terms[1] / PAPER_WEIGHTS.retain)
 
