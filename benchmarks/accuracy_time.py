@@ -55,11 +55,11 @@ QUICK_MESHES = ["sacrum_5k", "sacrum_vhf.ply"]
 QUICK_SEEDS = 3
 
 #: Quality floors of quick mode, on the mean over its six cases (never on time): the
-#: closed-form baseline's numbers on the same cases plus a margin (baseline: compliance
-#: 0.901, rel. GT error 0.878, change outside 0.185). The solver as is (fast / paper): 0.994 /
-#: 0.987, 0.769 / 0.842, 0.171 / 0.166. Without the greedy stage the change outside rises to
-#: 0.226 (fast) and the paper method's compliance falls to 0.952; new lights aimed at the
-#: centre give a rel. GT error of 0.915 (fast). Each breaks a floor (benchmarks/README.md).
+#: closed-form baseline's numbers on the same cases plus a margin. With the soft default rig
+#: (ca4ad9d on): baseline compliance 0.859, rel. GT error 0.967, change outside 0.153; the
+#: solver (fast / paper) 0.991 / 0.994, 0.839 / 0.902, 0.059 / 0.067. Without the greedy
+#: stage, or with new lights aimed at the centre, a floor breaks
+#: (``python -m benchmarks.break_method --floors``; docs/mutation.md).
 FLOORS = {
     "fast": {"compliance": 0.97, "rel_gt_error": 0.88, "change_outside": 0.10},
     "paper": {"compliance": 0.96, "rel_gt_error": 0.94, "change_outside": 0.10},
