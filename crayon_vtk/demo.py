@@ -55,7 +55,7 @@ def scripted_strokes(designer, plotter, window_size):
 
 
 def run_demo(
-    mesh=None, out_dir="crayon-demo", window_size=(480, 480), method="fast", show=False
+    mesh=None, *, out_dir="crayon-demo", window_size=(480, 480), method="fast", show=False
 ) -> dict:
     """Run the demo; returns the paths written and the solve result.
 

@@ -243,7 +243,9 @@ class LightDesigner:
         """
         if hasattr(camera, "camera") and hasattr(camera.camera, "GetPosition"):
             camera = camera.camera
-        stroke = stroke_from_screen(self.prepared, xy, camera, window_size, pen, radius_px)
+        stroke = stroke_from_screen(
+            self.prepared, xy, camera=camera, window_size=window_size, pen=pen, radius_px=radius_px
+        )
         self.pending_strokes.append(stroke)
         self.eye = np.asarray(camera.GetPosition(), dtype=float)
         return stroke.ids
@@ -286,8 +288,8 @@ class LightDesigner:
             pm.normals,
             arrays,
             self.material,
-            self.frame.to_local(eye),
-            Effects.for_scene(rig, self.material),
+            eye=self.frame.to_local(eye),
+            effects=Effects.for_scene(rig, self.material),
         )
 
     # -- output --------------------------------------------------------------------------

@@ -53,6 +53,7 @@ class LightSphere:
         hit_points,
         hit_normals,
         hit_sign,
+        *,
         n_bins=400,
         visibility=None,
         weights=None,

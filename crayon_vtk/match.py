@@ -27,6 +27,8 @@ LUMA = np.array([0.2126, 0.7152, 0.0722])
 BACKGROUND_TOLERANCE = 4.0 / 255.0
 #: Vertices seen at a grazing angle (cosine below this) are left out: their pixel mixes in
 #: the silhouette and its neighbours.
+#: Soft spots that cut the error to this fraction already match the picture: no hard trial.
+SOFT_GOOD_ENOUGH = 0.1
 #: Hard spots are used for a picture when their first round ends below this fraction of the
 #: soft spots' error (soft spots keep a rig free of cone seams; heptoroid: 0.73 -> 0.96).
 HARD_SPOT_MARGIN = 0.8
@@ -598,7 +600,7 @@ def match_image(
     report("matching", 0.6 if len(curves) > 1 else 0.05)
     trial = _scratch(designer) if "spots" not in solve_options else None
     history, done, stopped = _rounds(designer, ids, seen, curve, camera, rounds, solve_options)
-    if trial is not None:
+    if trial is not None and history[-1] > SOFT_GOOD_ENOUGH * history[0]:
         # The picture's spots may be hard-edged (VTK's default exponent 1), which soft spots
         # cannot draw: hard spots are tried on a copy, and replace the soft rounds only when
         # they end clearly closer to the picture (soft keeps the rig free of cone seams).

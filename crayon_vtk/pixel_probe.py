@@ -41,7 +41,7 @@ class VertexPixels:
 
 
 def read_vertex_pixels(
-    plotter, points, normals=None, eye=None, faces=None, depth_tolerance: float = 2e-4
+    plotter, points, normals=None, eye=None, faces=None, *, depth_tolerance: float = 2e-4
 ) -> VertexPixels:
     """Render ``plotter`` and read its pixels at the projections of ``points`` (n, 3).
 

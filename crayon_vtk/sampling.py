@@ -29,6 +29,7 @@ def srn_sample(
     edges,
     n_samples: int,
     rng: np.random.Generator,
+    *,
     exclude=None,
     uniform_share: float = 0.3,
 ) -> np.ndarray:

@@ -85,7 +85,7 @@ def _resample(xy: np.ndarray, spacing: float) -> np.ndarray:
     return np.concatenate(out)
 
 
-def stroke_from_screen(prepared, xy, camera, window_size, pen: str, radius_px: float) -> Stroke:
+def stroke_from_screen(prepared, xy, *, camera, window_size, pen: str, radius_px: float) -> Stroke:
     """Cast the stroke's pixels into the scene and paint the visible surface under the brush.
 
     Rays go from the camera through samples of the polyline (at most a third of the brush

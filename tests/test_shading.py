@@ -46,11 +46,11 @@ def test_analytic_derivatives_match_central_differences(seed, softness):
     X, N, lights = random_scene(rng)
     mat = cv.Material(ambient=0.1, diffuse=0.7, specular=0.4, specular_power=12)
     eye = np.array([2.0, 1.0, 3.0])
-    c, jac = shade(X, N, lights, mat, eye, softness=softness, jacobian=True)
+    c, jac = shade(X, N, lights, mat, eye=eye, softness=softness, jacobian=True)
     h = 1e-6
 
     def f(l):
-        return shade(X, N, l, mat, eye, softness=softness)
+        return shade(X, N, l, mat, eye=eye, softness=softness)
 
     # A hard cut-off is not differentiable at the cone edge: leave out vertices within a
     # finite-difference step of it (their derivative is a delta, not a number).
@@ -92,8 +92,8 @@ def test_vector_jacobian_product_equals_jacobian_contraction(rng):
     X, N, lights = random_scene(rng)
     mat = cv.Material(specular=0.3)
     w = rng.normal(size=len(X))
-    _, jac = shade(X, N, lights, mat, np.ones(3) * 3, softness=0.02, jacobian=True)
-    _, vjp = shade(X, N, lights, mat, np.ones(3) * 3, softness=0.02, weights=w)
+    _, jac = shade(X, N, lights, mat, eye=np.ones(3) * 3, softness=0.02, jacobian=True)
+    _, vjp = shade(X, N, lights, mat, eye=np.ones(3) * 3, softness=0.02, weights=w)
     np.testing.assert_allclose(vjp.position, np.einsum("n,nmk->mk", w, jac.position), atol=1e-12)
     np.testing.assert_allclose(vjp.direction, np.einsum("n,nmk->mk", w, jac.direction), atol=1e-12)
     np.testing.assert_allclose(vjp.intensity, w @ jac.intensity, atol=1e-12)
@@ -105,28 +105,28 @@ def test_reduced_paths_equal_full_formula_where_effect_absent(rng):
     eye = np.array([0.0, 2.0, 2.0])
     # no specular material: skipping the term changes nothing
     mat = cv.Material(specular=0.0)
-    full = shade(X, N, lights, mat, eye, Effects.full())
+    full = shade(X, N, lights, mat, eye=eye, effects=Effects.full())
     np.testing.assert_allclose(
-        shade(X, N, lights, mat, None, Effects(specular=False)), full, atol=0
+        shade(X, N, lights, mat, eye=None, effects=Effects(specular=False)), full, atol=0
     )
     # no spot (cone > 90): no cone test
     omni = dataclasses.replace(
         lights, is_spot=np.zeros(lights.m, bool), cone=np.full(lights.m, np.pi)
     )
     np.testing.assert_allclose(
-        shade(X, N, omni, mat, eye, Effects(cone=False)),
-        shade(X, N, omni, mat, eye, Effects.full()),
+        shade(X, N, omni, mat, eye=eye, effects=Effects(cone=False)),
+        shade(X, N, omni, mat, eye=eye, effects=Effects.full()),
         atol=0,
     )
     # attenuation (1, 0, 0): no distance term
     plain = dataclasses.replace(lights, attenuation=np.tile([1.0, 0, 0], (lights.m, 1)))
     np.testing.assert_allclose(
-        shade(X, N, plain, mat, eye, Effects(attenuation=False)),
-        shade(X, N, plain, mat, eye, Effects.full()),
+        shade(X, N, plain, mat, eye=eye, effects=Effects(attenuation=False)),
+        shade(X, N, plain, mat, eye=eye, effects=Effects.full()),
         atol=0,
     )
     # and the terms do matter when present
-    assert not np.allclose(shade(X, N, lights, cv.Material(specular=0.5), eye), full)
+    assert not np.allclose(shade(X, N, lights, cv.Material(specular=0.5), eye=eye), full)
 
 
 def test_effects_follow_the_scene():
@@ -223,7 +223,7 @@ def test_shade_equals_vtks_formula(eye, e):
     material = cv.Material(ambient=0.1, diffuse=0.6, specular=0.4, specular_power=12)
     arrays, ref = one_light((0.0, 0.0, 2.0), (0.0, 0.0, -1.0), e=e)
     eye = np.array(eye)
-    c = shade(CASE_POINTS, CASE_NORMALS, arrays, material, eye)
+    c = shade(CASE_POINTS, CASE_NORMALS, arrays, material, eye=eye)
     want = [vtk_reference(x, n, ref, material, eye) for x, n in zip(CASE_POINTS, CASE_NORMALS)]
     np.testing.assert_allclose(c, want, rtol=1e-12, atol=1e-12)
     assert c[3] == c[4] == c[5] == 0.1  # outside, facing away, grazing: ambient only
@@ -233,7 +233,9 @@ def test_shade_equals_vtks_formula(eye, e):
 def test_omni_light_ignores_its_cone_and_zero_lights_give_ambient():
     material = cv.Material(ambient=0.2, diffuse=0.7, specular=0.0)
     arrays, ref = one_light((0.0, 0.0, 2.0), (0.0, 0.0, -1.0), cone_deg=5.0, spot=False)
-    c = shade(CASE_POINTS, CASE_NORMALS, arrays, material, None, Effects(specular=False))
+    c = shade(
+        CASE_POINTS, CASE_NORMALS, arrays, material, eye=None, effects=Effects(specular=False)
+    )
     want = [
         vtk_reference(x, n, ref, material, np.ones(3)) for x, n in zip(CASE_POINTS, CASE_NORMALS)
     ]
@@ -243,16 +245,16 @@ def test_omni_light_ignores_its_cone_and_zero_lights_give_ambient():
     assert none.m == 0 and none.position.shape == (0, 3) and none.is_spot.dtype == bool
     assert [a.shape for a in (none.direction, none.attenuation)] == [(0, 3), (0, 3)]
     assert [a.shape for a in (none.intensity, none.cone, none.exponent)] == [(0,)] * 3
-    c0 = shade(CASE_POINTS, CASE_NORMALS, none, material, None)
+    c0 = shade(CASE_POINTS, CASE_NORMALS, none, material, eye=None)
     assert np.all(c0 == 0.2)
-    c1, grad = shade(CASE_POINTS, CASE_NORMALS, none, material, None, weights=np.ones(6))
+    c1, grad = shade(CASE_POINTS, CASE_NORMALS, none, material, eye=None, weights=np.ones(6))
     assert np.all(c1 == 0.2) and grad.position.shape == (0, 3) and grad.intensity.shape == (0,)
     assert grad.direction.shape == (0, 3) and grad.cone.shape == (0,)
-    c2, jac = shade(CASE_POINTS, CASE_NORMALS, none, material, None, jacobian=True)
+    c2, jac = shade(CASE_POINTS, CASE_NORMALS, none, material, eye=None, jacobian=True)
     assert jac.position.shape == (6, 0, 3) and jac.direction.shape == (6, 0, 3)
     assert jac.intensity.shape == (6, 0) and jac.cone.shape == (6, 0)
     with pytest.raises(ValueError, match="eye position"):
-        shade(CASE_POINTS, CASE_NORMALS, arrays, cv.Material(specular=0.3), None)
+        shade(CASE_POINTS, CASE_NORMALS, arrays, cv.Material(specular=0.3), eye=None)
 
 
 @pytest.mark.parametrize("e", [0.0, 2.0])
@@ -268,16 +270,18 @@ def test_soft_cone_edge_is_a_smoothstep_across_the_cut(e):
     arrays, _ = one_light((0.0, 0.0, 2.0), (0.0, 0.0, -1.0), inten=1.0, e=e, att=(1, 0, 0))
     normals = -(pts - [0, 0, 2]) / np.linalg.norm(pts - [0, 0, 2], axis=1, keepdims=True)
     eff = Effects(specular=False, attenuation=False)
-    soft = shade(pts, normals, arrays, material, None, eff, softness=w)
+    soft = shade(pts, normals, arrays, material, eye=None, effects=eff, softness=w)
     u = np.clip((cds - np.cos(cone)) / w + 0.5, 0, 1)
     np.testing.assert_allclose(soft, (3 * u**2 - 2 * u**3) * cds**e, rtol=1e-12, atol=1e-15)
     assert abs(soft[1]) < 1e-12 and soft[3] == pytest.approx(0.5 * cds[3] ** e)
     assert soft[5] == pytest.approx(cds[5] ** e)
-    hard = shade(pts, normals, arrays, material, None, eff)
+    hard = shade(pts, normals, arrays, material, eye=None, effects=eff)
     np.testing.assert_allclose(hard, np.where(cds >= np.cos(cone), cds**e, 0.0), rtol=1e-12)
-    _, jac = shade(pts, normals, arrays, material, None, eff, jacobian=True)
+    _, jac = shade(pts, normals, arrays, material, eye=None, effects=eff, jacobian=True)
     assert np.all(jac.cone == 0.0)  # a hard cut has no cone derivative
-    _, soft_jac = shade(pts, normals, arrays, material, None, eff, softness=w, jacobian=True)
+    _, soft_jac = shade(
+        pts, normals, arrays, material, eye=None, effects=eff, softness=w, jacobian=True
+    )
     assert soft_jac.cone[3, 0] > 0  # widening the cone brightens the edge
 
 
@@ -306,17 +310,19 @@ def test_attenuation_and_frame_scaling_match_world_units():
     world = Frame(np.zeros(3), 1.0)
     frame = Frame(np.array([0.7, -0.2, 0.1]), 3.7)
     c_world = shade(
-        pm.points, pm.normals, LightArrays.from_spotlights(lights, world), material, eye
+        pm.points, pm.normals, LightArrays.from_spotlights(lights, world), material, eye=eye
     )
     arrays = LightArrays.from_spotlights(lights, frame)
     np.testing.assert_array_equal(arrays.is_spot, [True, False])
-    c_frame = shade(frame.to_local(pm.points), pm.normals, arrays, material, frame.to_local(eye))
+    c_frame = shade(
+        frame.to_local(pm.points), pm.normals, arrays, material, eye=frame.to_local(eye)
+    )
     np.testing.assert_allclose(c_frame, c_world, rtol=1e-12)
     params = cv.objective.RigParameters(lights, frame, [set()] * 2)
     from_params, _ = params.arrays(params.x0())
     np.testing.assert_array_equal(from_params.is_spot, [True, False])
     c_params = shade(
-        frame.to_local(pm.points), pm.normals, from_params, material, frame.to_local(eye)
+        frame.to_local(pm.points), pm.normals, from_params, material, eye=frame.to_local(eye)
     )
     np.testing.assert_allclose(c_params, c_world, rtol=1e-9)
     reference = [
@@ -339,6 +345,6 @@ def test_attenuation_and_frame_scaling_match_world_units():
         for s in lights[:1]
     ]
     only_first = shade(
-        pm.points, pm.normals, LightArrays.from_spotlights(lights[:1], world), material, eye
+        pm.points, pm.normals, LightArrays.from_spotlights(lights[:1], world), material, eye=eye
     )
     np.testing.assert_allclose(only_first, reference, rtol=1e-12)

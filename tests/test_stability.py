@@ -100,8 +100,8 @@ def test_shading_and_gradients_finite_for_any_light(
         SPHERE.normals,
         arrays,
         d.material,
-        d.frame.to_local(d.eye),
-        Effects.full(),
+        eye=d.frame.to_local(d.eye),
+        effects=Effects.full(),
         softness=softness,
         weights=np.ones(SPHERE.n_points),
     )

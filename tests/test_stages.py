@@ -257,7 +257,9 @@ def test_scores_with_visibility_and_weights():
     dirs = equal_area_bins(60)
     w = rng.uniform(size=(4, len(dirs)))
     weights = np.array([1.0, 0.5, 2.0, 1.0])
-    s = LightSphere.score(np.zeros(3), 2.0, pts, nrm, sign, 60, w, weights)
+    s = LightSphere.score(
+        np.zeros(3), 2.0, pts, nrm, sign, n_bins=60, visibility=w, weights=weights
+    )
     want = np.zeros(len(dirs))
     for i in range(4):
         for b, q_dir in enumerate(dirs):
@@ -272,7 +274,7 @@ def test_scores_with_visibility_and_weights():
 def test_initial_light_aims_at_the_hits_or_the_centre():
     pts = np.array([[0.4, 0.0, 0.0], [0.5, 0.0, 0.0], [0.45, 0.05, 0.0]])
     nrm = np.tile([0, 0, 1.0], (3, 1))
-    s = LightSphere.score(np.zeros(3), 3.0, pts, nrm, np.ones(3), 100)
+    s = LightSphere.score(np.zeros(3), 3.0, pts, nrm, np.ones(3), n_bins=100)
     b = s.best()
     paper = s.initial_light(b, aim="center", intensity=0.3, spots="hard")
     np.testing.assert_allclose(paper.position, 3.0 * s.directions[b])
@@ -466,11 +468,11 @@ def test_chain_matches_finite_differences(pole, rng):
     eye = np.array([2.0, 1.0, 3.0])
 
     def f(x):
-        return float(weights @ shade(X, N, params.arrays(x)[0], mat, eye, softness=0.05))
+        return float(weights @ shade(X, N, params.arrays(x)[0], mat, eye=eye, softness=0.05))
 
     x = params.x0() + 0.02
     arrays, extra = params.arrays(x)
-    _, grad = shade(X, N, arrays, mat, eye, softness=0.05, weights=weights)
+    _, grad = shade(X, N, arrays, mat, eye=eye, softness=0.05, weights=weights)
     g = params.chain(grad, extra)
     np.testing.assert_allclose(g, finite_diff(f, x), rtol=1e-4, atol=1e-8)
     # at the chart's start both position angles move the light (no pole)
@@ -547,7 +549,12 @@ def patch_problem(rig, target=0.8, patch_axis=(1.0, 0.0, 0.0)):
     ids = np.r_[hits, other]
     effects = Effects(specular=False, cone=True, attenuation=False)
     current = shade(
-        X, SPHERE.normals, LightArrays.from_spotlights(rig, FRAME), MATERIAL, None, effects
+        X,
+        SPHERE.normals,
+        LightArrays.from_spotlights(rig, FRAME),
+        MATERIAL,
+        eye=None,
+        effects=effects,
     )
     targets = np.r_[np.full(len(hits), target), current[other]]
     backend = NumpyBackend()
@@ -571,7 +578,7 @@ def patch_problem(rig, target=0.8, patch_axis=(1.0, 0.0, 0.0)):
             SPHERE.points[hits],
             SPHERE.normals[hits],
             np.ones(len(hits)),
-            100,
+            n_bins=100,
         )
 
     def comply(rig_):
@@ -580,8 +587,8 @@ def patch_problem(rig, target=0.8, patch_axis=(1.0, 0.0, 0.0)):
             SPHERE.normals[hits],
             LightArrays.from_spotlights(rig_, FRAME),
             MATERIAL,
-            None,
-            effects,
+            eye=None,
+            effects=effects,
         )
         share = float(np.mean(c >= current[hits] + 0.25 * (target - current[hits])))
         return {"bright": share}, share >= 0.8
@@ -679,7 +686,12 @@ def moved_key_problem():
     X = FRAME.to_local(SPHERE.points)
     effects = backend.problem.effects
     goal = shade(
-        X, SPHERE.normals, LightArrays.from_spotlights([moved], FRAME), MATERIAL, None, effects
+        X,
+        SPHERE.normals,
+        LightArrays.from_spotlights([moved], FRAME),
+        MATERIAL,
+        eye=None,
+        effects=effects,
     )
     backend.problem.targets[: len(hits)] = goal[hits]
     return backend, make_sphere

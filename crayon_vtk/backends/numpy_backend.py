@@ -39,8 +39,8 @@ class NumpyBackend(ObjectiveBackend):
             p.normals,
             lights,
             p.material,
-            p.eye,
-            p.effects,
+            eye=p.eye,
+            effects=p.effects,
             softness=softness,
             weights=weights,
         )
