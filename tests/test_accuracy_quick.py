@@ -64,10 +64,12 @@ def test_quality_floors_hold(quick_results):
 
 def test_floors_fail_the_closed_form_baseline(quick_results):
     """Compliance and GT-error floors sit past the baseline's values: a solver no better than
-    it fails both (the change-outside ceiling is the baseline's plus a margin)."""
+    it fails both, for each method (the change-outside ceiling may fail it too)."""
     as_baseline = {m: quick_results["baseline"] for m in accuracy_time.FLOORS}
     broken = accuracy_time.check_floors(as_baseline)
-    assert len(broken) == 2 * len(accuracy_time.FLOORS), broken
+    for method in accuracy_time.FLOORS:
+        assert any(b.startswith(f"{method}: mean compliance") for b in broken), broken
+        assert any(b.startswith(f"{method}: mean relative GT error") for b in broken), broken
     assert all("compliance" in b or "GT error" in b for b in broken), broken
 
 
