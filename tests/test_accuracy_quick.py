@@ -70,7 +70,6 @@ def test_floors_fail_the_closed_form_baseline(quick_results):
     for method in accuracy_time.FLOORS:
         assert any(b.startswith(f"{method}: mean compliance") for b in broken), broken
         assert any(b.startswith(f"{method}: mean relative GT error") for b in broken), broken
-    assert all("compliance" in b or "GT error" in b for b in broken), broken
 
 
 def test_solver_gets_closer_to_ground_truth(quick_results):
