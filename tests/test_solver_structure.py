@@ -118,3 +118,61 @@ def test_problem_weights_follow_the_paper():
     assert bp.weights[bp.groups == 1].sum() == pytest.approx(0.1)
     assert problem.n_hits == 30
     assert set(problem.other_ids).isdisjoint(problem.hit_ids)
+
+
+def _back_stroke_designer():
+    d = cv.LightDesigner(pv.Sphere(theta_resolution=24, phi_resolution=24), backend="numpy")
+    view = (d.eye - d.prepared.center) / np.linalg.norm(d.eye - d.prepared.center)
+    d.paint(np.flatnonzero(d.prepared.normals @ view < -0.6), pen="bright")
+    return d
+
+
+def test_stage_reports_progress_and_history_tell_one_story():
+    d = _back_stroke_designer()
+    calls = []
+    res = d.solve(progress=lambda stage, fraction: calls.append((stage, fraction)))
+    opts = cv.SolveOptions()
+    # progress: from start to done, fractions in [0, 1] and never going back
+    assert calls[0] == ("start", 0.0) and calls[-1] == ("done", 1.0)
+    fractions = [f for _, f in calls]
+    assert all(0.0 <= f <= 1.0 for f in fractions)
+    assert all(b >= a for a, b in zip(fractions, fractions[1:]))
+    names = {s for s, _ in calls}
+    assert {"move existing lights", "scoring the sphere of lights (new lights)"} <= names
+    assert "adding light 1" in names
+    # stage reports: stage 1 first; each kept light lowered f by min_gain from the f before it
+    assert res.stages[0].name == "move existing lights"
+    assert res.stages[0].f_before == pytest.approx(res.history[0])
+    kept = [s for s in res.stages if "add light" in s.name and s.accepted]
+    assert len(kept) == res.added >= 1
+    for s in kept:
+        assert s.f_after < s.f_before - opts.min_gain
+        assert s.evaluations > 0 and s.seconds >= 0.0
+    for a, b in zip(kept, kept[1:]):
+        assert b.f_before == pytest.approx(a.f_after)
+    for s in res.stages:
+        if "add light" in s.name and not s.accepted:
+            assert s.note.startswith("deleted: f did not decrease by min_gain")
+    # the history is the start, then the f of each kept stage
+    assert res.history[-1] == pytest.approx(res.objective)
+    assert [pytest.approx(f) for f in res.history[-len(kept) :]] == [s.f_after for s in kept]
+    assert res.success and res.warnings == []
+
+
+def test_unmet_threshold_is_reported_with_its_numbers():
+    d = _back_stroke_designer()
+    res = d.solve(threshold=0.0, max_new_lights=1)
+    assert not res.success
+    assert any(
+        w == f"threshold not reached: f = {res.objective:.4f} (T_f = 0.0)" for w in res.warnings
+    )
+    assert sum(1 for s in res.stages if "add light" in s.name) <= 1 + 2
+
+
+def test_compliance_report_names_every_stroke_and_pen():
+    d = _back_stroke_designer()
+    d.paint([0, 1, 2], pen="dark")
+    res = d.solve()
+    assert set(res.compliance) == {"stroke 0 (bright)", "stroke 1 (dark)", "bright", "dark"}
+    assert all(0.0 <= v <= 1.0 for v in res.compliance.values())
+    assert res.compliance["bright"] >= cv.SolveOptions().compliance_floor
