@@ -202,6 +202,7 @@ def shade(
     softness: float = 0.0,
     weights=None,
     jacobian: bool = False,
+    shadow=None,
 ):
     """Per-vertex intensity, optionally with derivatives.
 
@@ -225,6 +226,10 @@ def shade(
         formed from this same evaluation (one pass for value and gradient).
     jacobian : bool
         Return per-vertex derivatives (memory n * m * 8 floats; for tests and small n).
+    shadow : (n, m) float, optional
+        Per-vertex, per-light shadow factor in [0, 1] that multiplies each light's diffuse
+        and specular terms (VTK's shadow map pass). Held constant in the derivatives: it
+        changes as a light moves, and callers refresh it between steps.
 
     Returns
     -------
@@ -269,6 +274,9 @@ def shade(
         cd, s, ds_dcd, ds_dpsi = 0.0, 1.0, 0.0, 0.0
 
     att = h * s
+    if shadow is not None:
+        shadow = np.asarray(shadow, dtype=float)
+        att = att * shadow
     g = att * ndl
     active = g > 0.0
     df = np.where(active, g, 0.0)
@@ -294,7 +302,9 @@ def shade(
         return c
 
     act = active.astype(float) * I[None, :]
-    a1 = act * (kd * ndl + ks * pw)  # coefficient of d(att)
+    a1 = act * (kd * ndl + ks * pw)  # coefficient of d(h s); a shadow factor scales it
+    if shadow is not None:
+        a1 = a1 * shadow
     a2 = act * kd * att  # coefficient of d(ndl)
     if effects.specular:
         a3 = act * ks * att * p * np.where(rv > _SPEC_FLOOR, mrv ** (p - 1.0), 0.0)  # of d(rv)

@@ -42,6 +42,9 @@ class Problem:
         Over-exposure penalty: a vertex adds ``exposure_gain * max(0, c - exposure_cap)`` to
         its ``|seen(c, t) - t|`` (VTK clamps at 1, so detail pushed past it is lost). None:
         no penalty.
+    shadows : object, optional
+        Only when ``effects.shadows``: ``shadows.factors(lights)`` gives the (n, m) shadow
+        factor of these vertices under a :class:`LightArrays` rig (VTK's shadow maps).
     """
 
     points: np.ndarray
@@ -54,6 +57,7 @@ class Problem:
     effects: Effects
     exposure_gain: np.ndarray | None = None
     exposure_cap: np.ndarray | None = None
+    shadows: object | None = None
 
     @property
     def n(self) -> int:

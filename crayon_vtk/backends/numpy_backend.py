@@ -34,6 +34,7 @@ class NumpyBackend(ObjectiveBackend):
 
     def _shade(self, lights, softness, weights=None):
         p = self.problem
+        shadow = p.shadows.factors(lights) if p.shadows is not None and lights.m else None
         return shade(
             p.points,
             p.normals,
@@ -43,6 +44,7 @@ class NumpyBackend(ObjectiveBackend):
             effects=p.effects,
             softness=softness,
             weights=weights,
+            shadow=shadow,
         )
 
     def intensities(self, lights: LightArrays, softness: float = 0.0) -> np.ndarray:
