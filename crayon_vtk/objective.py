@@ -9,7 +9,13 @@ from dataclasses import dataclass
 import numpy as np
 
 from .shading import Frame, LightArrays
-from .spotlight import MIN_SOFT_CONE_DEG, Spotlight, soft_exponent, soft_exponent_slope
+from .spotlight import (
+    MIN_SOFT_CONE_DEG,
+    Spotlight,
+    luminance,
+    soft_exponent,
+    soft_exponent_slope,
+)
 
 
 @dataclass(frozen=True)
@@ -191,7 +197,7 @@ class RigParameters:
         att = np.array([s.attenuation for s in src], dtype=float)
         att[:, 1] *= self.frame.scale
         att[:, 2] *= self.frame.scale**2
-        color = np.array([np.mean(s.color) for s in src])
+        color = np.array([luminance(s.color) for s in src])
         is_spot = np.array([s.is_spot for s in src])
         low, high = np.radians([self._cone_bounds(s) for s in src]).T
         cone_used = np.where(is_spot, np.clip(cone, low, high), cone)

@@ -92,7 +92,7 @@ class LightArrays:
     ----------
     position : (m, 3) float
     direction : (m, 3) float, unit (used as given: the model does not renormalise it)
-    intensity : (m,) float, grey intensity (intensity times mean colour)
+    intensity : (m,) float, grey intensity (intensity times the colour's luminance)
     cone : (m,) float, half-angle in radians
     exponent : (m,) float
     attenuation : (m, 3) float, in frame units

@@ -9,6 +9,23 @@ import numpy as np
 
 from .errors import InvalidLightError
 
+#: Rec. 709 luminance weights of linear RGB: the grey level the model and the strokes use.
+LUMINANCE_WEIGHTS = (0.2126, 0.7152, 0.0722)
+
+
+def luminance(rgb):
+    """Rec. 709 luminance of ``(..., 3)`` RGB; a float for one colour.
+
+    Examples
+    --------
+    >>> from crayon_vtk.spotlight import luminance
+    >>> luminance((1.0, 1.0, 1.0)), luminance((0.0, 1.0, 0.0))
+    (1.0, 0.7152)
+    """
+    y = np.asarray(rgb, dtype=float) @ np.asarray(LUMINANCE_WEIGHTS)
+    return float(y) if np.ndim(y) == 0 else y
+
+
 #: Largest intensity a light may carry (the solver's barrier keeps designed lights in [0, 1]).
 MAX_INTENSITY = 100.0
 #: Largest Phong exponent of the spot fall-off (VTK clamps vtkLight's exponent to [0, 128]).
@@ -99,7 +116,8 @@ class Spotlight:
     attenuation : (3,) float
         Distance attenuation ``1 / (c0 + c1 d + c2 d**2)``; ``(1, 0, 0)`` is none.
     color : (3,) float
-        Diffuse colour of the light. The lighting model is grey-scale and uses the mean.
+        Diffuse colour of the light. The grey-scale model uses its luminance
+        (:func:`luminance`); the colour model (:meth:`LightDesigner.colors`) all of it.
 
     Examples
     --------
@@ -193,8 +211,8 @@ class Spotlight:
 
     @property
     def gray(self) -> float:
-        """Intensity times the mean colour: the grey-scale strength the model uses."""
-        return self.intensity * float(np.mean(self.color))
+        """Intensity times the colour's luminance: the grey-scale strength the model uses."""
+        return self.intensity * luminance(self.color)
 
     def replace(self, **changes) -> Spotlight:
         """A copy with some fields changed (validated again)."""
