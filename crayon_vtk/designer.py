@@ -9,6 +9,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 from threadpoolctl import threadpool_limits
 
+from .appearance import Appearance
 from .errors import InvalidArgumentError, InvalidLightError, SolveError
 from .light_file import save_lights
 from .material import Material
@@ -16,7 +17,9 @@ from .mesh import PreparedMesh
 from .objective import DOF_KINDS
 from .problem import build_problem
 from .render import mesh_actor, set_scene_lights
-from .shading import Effects, Frame, LightArrays, shade
+from .scene import is_scene_source, read_scene
+from .scene_lights import split_lights
+from .shading import Effects, Frame, LightArrays, shade, shade_rgb
 from .solver import SolveOptions, SolveResult, staged_solve
 from .spotlight import SPOT_STYLES, Spotlight, default_spotlight
 from .strokes import stroke_from_ids, stroke_from_screen
@@ -76,15 +79,23 @@ def eye_of(camera) -> np.ndarray:
 
 
 class LightDesigner:
-    """Sketch-guided design of positional spotlights for one mesh.
+    """Sketch-guided design of positional spotlights for a mesh or a whole scene.
 
     Parameters
     ----------
-    mesh : pyvista.DataSet | str | pathlib.Path
+    mesh : pyvista.DataSet | str | pathlib.Path | pyvista.Plotter | list | pyvista.MultiBlock
         The model; it is triangulated, cleaned and oriented (see :class:`PreparedMesh`).
+        A plotter or renderer is the user's scene: every visible surface actor, in world
+        coordinates, with its own colours, scalars, material and normals, lit by the
+        plotter's own lights (see :mod:`crayon_vtk.scene`); a list of meshes and/or actors
+        or a MultiBlock (one part per block) is a scene without lights of its own.
+        :attr:`mesh` then holds all parts, with the point array ``crayon_part``.
     lights : list of Spotlight or vtkLight, optional
-        Starting lights. ``None`` gives the default lighting: one spotlight on the sphere of
-        lights aimed at the centre, wide enough to light the whole model.
+        Starting lights. ``None`` gives the plotter's own lights for a plotter or renderer
+        (its positional scene lights are designed; camera lights, the headlight and
+        directional lights are kept, and a solve fixes them in the scene where the design
+        camera put them), and otherwise the default lighting: one spotlight on the sphere
+        of lights aimed at the centre, wide enough to light the whole model.
     material : Material | dict, optional
         Surface coefficients (ambient, diffuse, specular, specular_power).
     seed : int
@@ -125,12 +136,29 @@ class LightDesigner:
         self.spots = spots
         if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)):
             raise InvalidArgumentError(f"seed must be an integer, got {seed!r}")
-        self.prepared = mesh if isinstance(mesh, PreparedMesh) else PreparedMesh(mesh)
         self.material = Material.coerce(material)
+        #: The user's scene (None for a single mesh), its per-vertex colours and the lights
+        #: the design keeps fixed (camera lights, the headlight, directional lights).
+        self.scene = None
+        self.appearance: Appearance | None = None
+        self.fixed_lights: list = []
+        self._stroke_camera = None
+        if is_scene_source(mesh) and not isinstance(mesh, PreparedMesh):
+            self._read_scene(mesh)
+        else:
+            self.prepared = mesh if isinstance(mesh, PreparedMesh) else PreparedMesh(mesh)
+        if backend == "gpu" and self.appearance is not None:
+            raise InvalidArgumentError(
+                "backend='gpu' models one uniform white material; a scene with its own "
+                "colours solves on backend='numpy' (or 'auto')"
+            )
         self.seed = int(seed)
         self.backend = backend
         self.frame = Frame(self.prepared.center.copy(), self.prepared.diagonal)
         start = coerce_lights(lights)
+        if lights is None and self.scene is not None and self.scene.renderer is not None:
+            start, self.fixed_lights = split_lights(self.scene.lights)
+            lights = start if (start or self.fixed_lights) else None
         self._lights = start if lights is not None else [self.default_light()]
         # A default eye for the specular term: pyvista's isometric view direction.
         self.eye = self.prepared.center + self.prepared.diagonal * 1.5 * np.ones(3) / np.sqrt(3.0)
@@ -142,6 +170,64 @@ class LightDesigner:
         self._backend_obj = None
         self._backend_size = 0
         self.last_result: SolveResult | None = None
+
+    def _read_scene(self, source) -> None:
+        self.scene = read_scene(source, material=self.material)
+        parts = self.scene.parts
+        self.prepared = PreparedMesh.from_parts([p.surface for p in parts])
+        pm = self.prepared
+        self.appearance = Appearance.concatenate(
+            part.appearance.take(pm.input_point_ids[pm.part == k]) for k, part in enumerate(parts)
+        )
+
+    @property
+    def part_names(self) -> list[str]:
+        """Name of each part (``mesh["crayon_part"]`` indexes this list)."""
+        return [p.name for p in self.scene.parts] if self.scene is not None else ["mesh"]
+
+    def camera(self):
+        """The camera the model is evaluated for: the last stroke's, else the scene's."""
+        if self._stroke_camera is not None:
+            return self._stroke_camera
+        if self.scene is not None and self.scene.renderer is not None:
+            return self.scene.renderer.GetActiveCamera()
+        return None
+
+    def _eye_for(self, camera) -> np.ndarray:
+        if camera is not None:
+            return eye_of(camera)
+        scene_camera = self.camera() if self._stroke_camera is None else None
+        return eye_of(scene_camera) if scene_camera is not None else self.eye
+
+    def _surface(self, camera=None):
+        """The Material, or the Appearance with the fixed lights' light for ``camera``."""
+        if self.appearance is None and not self.fixed_lights:
+            return self.material
+        surface = self.appearance
+        if surface is None:
+            surface = Appearance.uniform(self.material, self.prepared.n_points)
+        if not self.fixed_lights:
+            return surface
+        camera = self.camera() if camera is None else camera
+        if hasattr(camera, "camera") and hasattr(camera.camera, "GetPosition"):
+            camera = camera.camera
+        world = [f.in_world(camera).as_spotlight(self.frame.scale) for f in self.fixed_lights]
+        eye = self._eye_for(camera)
+        unlit = surface.with_emission(np.zeros((surface.n, 3)))
+        pm = self.prepared
+        rgb = shade_rgb(
+            self.frame.to_local(pm.points),
+            pm.normals,
+            LightArrays.from_spotlights(world, self.frame),
+            unlit,
+            eye=self.frame.to_local(eye),
+            effects=Effects.for_scene(world, surface),
+        )
+        return surface.with_emission(rgb - unlit.ambient)
+
+    def rendered_lights(self) -> list:
+        """What the plotter shows: the fixed lights, then the designed spotlights."""
+        return list(self.fixed_lights) + list(self._lights)
 
     # -- state ---------------------------------------------------------------------------
     @property
@@ -248,6 +334,12 @@ class LightDesigner:
         )
         self.pending_strokes.append(stroke)
         self.eye = np.asarray(camera.GetPosition(), dtype=float)
+        if self.fixed_lights or self.scene is not None:
+            from vtkmodules.vtkRenderingCore import vtkCamera
+
+            snapshot = vtkCamera()
+            snapshot.DeepCopy(camera)
+            self._stroke_camera = snapshot
         return stroke.ids
 
     def clear_strokes(self) -> None:
@@ -260,9 +352,8 @@ class LightDesigner:
 
     def effects(self, lights=None) -> Effects:
         """The lighting terms the scene calls for (see :class:`Effects`)."""
-        return Effects.for_scene(
-            self._lights if lights is None else coerce_lights(lights), self.material
-        )
+        surface = self.material if self.appearance is None else self.appearance
+        return Effects.for_scene(self._lights if lights is None else coerce_lights(lights), surface)
 
     # -- model ---------------------------------------------------------------------------
     def intensities(self, lights=None, camera=None) -> np.ndarray:
@@ -278,31 +369,97 @@ class LightDesigner:
         Returns
         -------
         (n_points,) float
+            The luminance (Rec. 709) of :meth:`colors` before VTK's clamp; on a white
+            surface under white lights, the grey level.
         """
         rig = self._lights if lights is None else coerce_lights(lights)
-        eye = self.eye if camera is None else eye_of(camera)
+        eye = self._eye_for(camera)
         pm = self.prepared
-        arrays = LightArrays.from_spotlights(rig, self.frame)
+        surface = self._surface(camera)
         return shade(
             self.frame.to_local(pm.points),
             pm.normals,
-            arrays,
-            self.material,
+            LightArrays.from_spotlights(rig, self.frame),
+            surface,
             eye=self.frame.to_local(eye),
-            effects=Effects.for_scene(rig, self.material),
+            effects=Effects.for_scene(rig, surface),
         )
+
+    def colors(self, lights=None, camera=None) -> np.ndarray:
+        """Modelled RGB of every vertex, as VTK renders the scene (clamped to [0, 1]).
+
+        Parameters
+        ----------
+        lights : list of Spotlight or vtkLight, optional
+            The designed lights (defaults to :attr:`lights`); the fixed lights are added.
+        camera : pv.Camera | vtkCamera, optional
+            The eye of the specular term and the camera that camera lights follow
+            (default: the last stroke's camera, else the scene's active camera).
+
+        Returns
+        -------
+        (n_points, 3) float
+
+        Examples
+        --------
+        >>> import pyvista as pv, crayon_vtk as cv
+        >>> p = pv.Plotter(off_screen=True)
+        >>> _ = p.add_mesh(pv.Sphere(), color="tan", smooth_shading=True)
+        >>> d = cv.LightDesigner(p)
+        >>> rgb = d.colors()
+        >>> rgb.shape == (d.mesh.n_points, 3), bool(rgb[:, 0].mean() > rgb[:, 2].mean())
+        (True, True)
+        >>> p.close()
+        """
+        rig = self._lights if lights is None else coerce_lights(lights)
+        eye = self._eye_for(camera)
+        pm = self.prepared
+        surface = self._surface(camera)
+        if isinstance(surface, Material):
+            surface = Appearance.uniform(surface, pm.n_points)
+        rgb = shade_rgb(
+            self.frame.to_local(pm.points),
+            pm.normals,
+            LightArrays.from_spotlights(rig, self.frame),
+            surface,
+            eye=self.frame.to_local(eye),
+            effects=Effects.for_scene(rig, surface),
+        )
+        return np.clip(rgb, 0.0, 1.0)
 
     # -- output --------------------------------------------------------------------------
     def add_to(self, plotter):
-        """Add the prepared mesh with this material and the designed lights to ``plotter``.
+        """Show the design in ``plotter``: the model and the lights.
 
-        The plotter's own lights (pyvista's light kit) are removed first, so the picture
-        shows exactly what :meth:`intensities` models. Returns the mesh actor.
+        For a mesh: adds the prepared mesh with this material and replaces the plotter's
+        own lights (pyvista's light kit) by the designed ones, so the picture shows exactly
+        what :meth:`intensities` models; returns the mesh actor. For a scene read from this
+        plotter: only the lights change (the fixed lights, then the designed ones); the
+        user's actors stay as they are; returns None. A scene shown in another plotter
+        gets the user's actors added there (the same objects).
         """
-        actor = mesh_actor(self.mesh, self.material)
-        plotter.add_actor(actor, reset_camera=True)
-        set_scene_lights(plotter, self._lights)
-        return actor
+        if self.scene is None:
+            actor = mesh_actor(self.mesh, self.material)
+            plotter.add_actor(actor, reset_camera=True)
+            set_scene_lights(plotter, self._lights)
+            return actor
+        renderer = getattr(plotter, "renderer", plotter)
+        if renderer is not self.scene.renderer:
+            for part in self.scene.parts:
+                actor = part.actor
+                if actor is None:
+                    actor = mesh_actor(self.prepared_part(part), self.material)
+                plotter.add_actor(actor, reset_camera=False)
+        set_scene_lights(plotter, self.rendered_lights())
+        return None
+
+    def prepared_part(self, part) -> object:
+        """The prepared vertices of one scene part as ``pv.PolyData`` (for parts that are
+        plain meshes: shown with their normals)."""
+        index = self.scene.parts.index(part)
+        return self.mesh.extract_points(
+            np.flatnonzero(self.prepared.part == index), adjacent_cells=False
+        ).extract_surface()
 
     def save(self, path):
         """Write the lights (and material) to a JSON file that :func:`load_lights` reads."""
@@ -363,13 +520,14 @@ class LightDesigner:
         effects = self.effects()
         if opts.max_new_lights > 0 and not effects.cone:
             effects = replace(effects, cone=True)
+        surface = self._surface()
         problem = build_problem(
             self.prepared,
             self.frame,
             strokes=strokes,
             current=self.intensities(),
-            material=self.material,
-            eye=self.eye,
+            material=surface,
+            eye=self._eye_for(None),
             effects=effects,
             options=opts,
             rng=np.random.default_rng(self.seed),
@@ -417,6 +575,10 @@ class LightDesigner:
             accepted=accepted,
         )
         if accepted:
+            if any(f.kind != "scene" for f in self.fixed_lights):
+                # designed for this camera: camera lights stay where it put them
+                camera = self.camera()
+                self.fixed_lights = [f.in_world(camera) for f in self.fixed_lights]
             self._lights = list(out.lights)
             self._dofs = [dict(d) for d in out.dofs]
             self._past_hits = np.union1d(self._past_hits, problem.field.hit_ids)
@@ -435,7 +597,7 @@ class LightDesigner:
         )
         if self._backend_obj is None or grown:
             self._backend_size = n_vertices
-            if self.backend == "numpy":
+            if self.backend == "numpy" or self.appearance is not None or self.fixed_lights:
                 from .backends.numpy_backend import NumpyBackend
 
                 self._backend_obj = NumpyBackend()

@@ -66,13 +66,32 @@ def _triangles(data: pv.DataSet) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     return np.asarray(surf.points, dtype=float), faces, ids
 
 
-def _clean(points, faces, ids, diagonal):
-    """Merge coincident points, drop degenerate and duplicate faces and unused points."""
+def _checked_diagonal(points) -> float:
+    extent = points.max(axis=0) - points.min(axis=0)
+    diagonal = float(np.linalg.norm(extent))
+    if (
+        not np.isfinite(diagonal)
+        or diagonal == 0.0
+        or diagonal < 1e-30 * max(1.0, np.abs(points).max())
+    ):
+        raise InvalidMeshError("mesh bounds have zero size (all points coincide)")
+    return diagonal
+
+
+def _clean(points, faces, ids, diagonal, *, key=None):
+    """Merge coincident points, drop degenerate and duplicate faces and unused points.
+
+    ``key`` (n, k), optional: points merge only where it is equal too (given normals, so a
+    surface split along sharp edges stays split).
+    """
     # Merge exactly coincident points (duplicate vertices split the surface for normals).
-    uniq, first, inverse = np.unique(points, axis=0, return_index=True, return_inverse=True)
+    rows = points if key is None else np.c_[points, key]
+    _, first, inverse = np.unique(rows, axis=0, return_index=True, return_inverse=True)
     faces = inverse.reshape(-1)[faces]
     ids = ids[first]
-    points = uniq
+    points = points[first]
+    if key is not None:
+        key = key[first]
     # Drop faces with repeated vertices or (relative to the model size) zero area.
     a, b, c = points[faces[:, 0]], points[faces[:, 1]], points[faces[:, 2]]
     doubled_area = np.linalg.norm(np.cross(b - a, c - a), axis=1)
@@ -179,28 +198,83 @@ class PreparedMesh:
     def __init__(self, source):
         data = _read(source)
         points, faces, ids = _triangles(data)
-        extent = points.max(axis=0) - points.min(axis=0)
-        diagonal = float(np.linalg.norm(extent))
-        if (
-            not np.isfinite(diagonal)
-            or diagonal == 0.0
-            or diagonal < 1e-30 * max(1.0, np.abs(points).max())
-        ):
-            raise InvalidMeshError("mesh bounds have zero size (all points coincide)")
+        diagonal = _checked_diagonal(points)
         points, faces, ids = _clean(points, faces, ids, diagonal)
+        self._setup(points, faces, ids, int(data.n_points))
+
+    @classmethod
+    def from_parts(cls, surfaces) -> PreparedMesh:
+        """One prepared surface from several (a scene's parts), in world coordinates.
+
+        Parameters
+        ----------
+        surfaces : sequence of pyvista.PolyData
+            Each part. A part with point ``Normals`` keeps them (the normals VTK renders it
+            with; coincident points with different normals stay apart); the others get
+            area-weighted vertex normals.
+
+        Returns
+        -------
+        PreparedMesh
+            With :attr:`part` (n,) int, the index of each vertex's surface, and
+            :attr:`input_point_ids` indexing into that surface's points.
+
+        Examples
+        --------
+        >>> import pyvista as pv
+        >>> from crayon_vtk import PreparedMesh
+        >>> pm = PreparedMesh.from_parts([pv.Sphere(), pv.Cube(center=(2, 0, 0))])
+        >>> sorted(set(pm.part.tolist())), pm.polydata["crayon_part"].shape == (pm.n_points,)
+        ([0, 1], True)
+        """
+        chunks = []
+        for index, surface in enumerate(surfaces):
+            data = _read(surface)
+            given = data.point_data.get("Normals") if isinstance(data, pv.PolyData) else None
+            points, faces, ids = _triangles(data)
+            diagonal = _checked_diagonal(points)
+            key = None if given is None else np.asarray(given, float)[ids]
+            points, faces, ids = _clean(points, faces, ids, diagonal, key=key)
+            normals = None if given is None else np.asarray(given, float)[ids]
+            chunks.append((points, faces, ids, normals, index))
+        if not chunks:
+            raise InvalidMeshError("a scene needs at least one surface")
+        offsets = np.cumsum([0] + [len(c[0]) for c in chunks])
+        points = np.concatenate([c[0] for c in chunks])
+        faces = np.concatenate([c[1] + off for c, off in zip(chunks, offsets)])
+        ids = np.concatenate([c[2] for c in chunks])
+        part = np.concatenate([np.full(len(c[0]), c[4]) for c in chunks])
+        given = [c[3] for c in chunks]
+        self = cls.__new__(cls)
+        self._setup(points, faces, ids, int(len(ids)), part=part, given_normals=given)
+        return self
+
+    def _setup(self, points, faces, ids, n_input, *, part=None, given_normals=None):
+        diagonal = _checked_diagonal(points)
         faces, self.n_components = _orient(points, faces)
         self.points = points
         self.faces = faces
         self.input_point_ids = ids
-        self.n_input_points = int(data.n_points)
+        self.n_input_points = n_input
+        self.part = np.zeros(len(points), dtype=np.int64) if part is None else part
         lo, hi = points.min(axis=0), points.max(axis=0)
         self.bounds = np.array([lo, hi])
         self.center = (lo + hi) / 2.0
-        self.diagonal = float(np.linalg.norm(hi - lo))
-        if self.diagonal == 0.0:
-            raise InvalidMeshError("mesh bounds have zero size after removing degenerate faces")
+        self.diagonal = diagonal
         self.face_normals, self.face_areas = self._face_normals()
         self.normals = self._point_normals()
+        for index, normals in enumerate(given_normals or []):
+            if normals is None:
+                continue
+            # the part's own normals, as VTK renders them (zero-length ones keep ours)
+            rows = np.flatnonzero(self.part == index)
+            length = np.linalg.norm(normals, axis=1)
+            ok = np.isfinite(length) & (length > 0)
+            unit = normals[ok] / length[ok, None]
+            # VTK flips the normal of a back-facing fragment: a part wound inward shows
+            # the reverse of its normals from outside, where ours point.
+            outward = np.einsum("ij,ij->i", unit, self.normals[rows[ok]]) >= 0
+            self.normals[rows[ok]] = np.where(outward[:, None], unit, -unit)
         self.k = self._geometric_score()
 
     # -- geometry -----------------------------------------------------------------------
@@ -282,6 +356,7 @@ class PreparedMesh:
         poly.point_data.active_normals_name = "Normals"
         poly.point_data["k_v"] = self.k
         poly.point_data["input_point_ids"] = self.input_point_ids
+        poly.point_data["crayon_part"] = self.part
         return poly
 
     @cached_property

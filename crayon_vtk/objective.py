@@ -8,7 +8,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .shading import Frame, LightArrays
+from .shading import Frame, LightArrays, light_chroma
 from .spotlight import (
     MIN_SOFT_CONE_DEG,
     Spotlight,
@@ -194,12 +194,12 @@ class RigParameters:
             dirs.append(a)
             pieces.append((L.radius * du_t, L.radius * du_p, da_t, da_p))
         src = [L.source for L in self.lights]
-        att = np.array([s.attenuation for s in src], dtype=float)
+        att = np.array([s.attenuation for s in src], dtype=float).reshape(-1, 3)
         att[:, 1] *= self.frame.scale
         att[:, 2] *= self.frame.scale**2
         color = np.array([luminance(s.color) for s in src])
         is_spot = np.array([s.is_spot for s in src])
-        low, high = np.radians([self._cone_bounds(s) for s in src]).T
+        low, high = np.radians([self._cone_bounds(s) for s in src]).reshape(-1, 2).T
         cone_used = np.where(is_spot, np.clip(cone, low, high), cone)
         exponent = np.array([s.exponent for s in src])
         slope = np.zeros(len(src))
@@ -209,14 +209,15 @@ class RigParameters:
                 exponent[j] = soft_exponent(cone_deg)
                 slope[j] = soft_exponent_slope(cone_deg)
         arrays = LightArrays(
-            position=np.array(pos),
-            direction=np.array(dirs),
+            position=np.array(pos).reshape(-1, 3),
+            direction=np.array(dirs).reshape(-1, 3),
             intensity=self._clip_sign(inten) * color,
             cone=cone_used,
             exponent=exponent,
             attenuation=att,
             is_spot=is_spot,
             exponent_slope=slope,
+            chroma=np.array([light_chroma(s.color) for s in src]).reshape(-1, 3),
         )
         return arrays, (pieces, color, inten)
 

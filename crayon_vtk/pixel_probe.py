@@ -25,6 +25,8 @@ class VertexPixels:
         centres of the 2x2 pixels around it (NaN where off-screen). Nearest-pixel reads are
         off by the intensity change over up to 0.7 px, which on fine, curved meshes is many
         grey levels; the bilinear read removes that first-order error.
+    rgb : (n, 3) float
+        The same read per colour channel (the grey level is their mean).
     visible : (n,) bool
         The pixel's depth matches the vertex (nothing in front of it).
     interior : (n,) bool
@@ -35,6 +37,7 @@ class VertexPixels:
     """
 
     value: np.ndarray
+    rgb: np.ndarray
     visible: np.ndarray
     interior: np.ndarray
     pixel: np.ndarray
@@ -54,12 +57,12 @@ def read_vertex_pixels(
     image = np.asarray(plotter.screenshot(return_img=True), dtype=float)[
         ::-1
     ]  # row 0 = bottom (VTK y-up)
-    grey = image[..., :3].mean(axis=2) / 255.0
+    colour = image[..., :3] / 255.0
     zbuf = _depth_buffer(plotter, w, h)
     disp = world_to_display(points, plotter.renderer, (w, h))
     px = np.floor(disp[:, :2]).astype(int)
     on = (px[:, 0] >= 1) & (px[:, 0] < w - 1) & (px[:, 1] >= 1) & (px[:, 1] < h - 1)
-    value = np.full(len(points), np.nan)
+    rgb = np.full((len(points), 3), np.nan)
     visible = np.zeros(len(points), bool)
     interior = np.zeros(len(points), bool)
     ix, iy = px[on, 0], px[on, 1]
@@ -67,12 +70,14 @@ def read_vertex_pixels(
     fx, fy = disp[on, 0] - 0.5, disp[on, 1] - 0.5
     x0, y0 = np.floor(fx).astype(int), np.floor(fy).astype(int)
     tx, ty = fx - x0, fy - y0
-    value[on] = (
-        grey[y0, x0] * (1 - tx) * (1 - ty)
-        + grey[y0, x0 + 1] * tx * (1 - ty)
-        + grey[y0 + 1, x0] * (1 - tx) * ty
-        + grey[y0 + 1, x0 + 1] * tx * ty
+    tx, ty = tx[:, None], ty[:, None]
+    rgb[on] = (
+        colour[y0, x0] * (1 - tx) * (1 - ty)
+        + colour[y0, x0 + 1] * tx * (1 - ty)
+        + colour[y0 + 1, x0] * (1 - tx) * ty
+        + colour[y0 + 1, x0 + 1] * tx * ty
     )
+    value = rgb.mean(axis=1)
     z = zbuf[iy, ix]
     visible[on] = np.abs(z - disp[on, 2]) < depth_tolerance
     background = zbuf >= 1.0
@@ -93,7 +98,7 @@ def read_vertex_pixels(
             folded = np.zeros(len(points), bool)
             folded[faces[~front].reshape(-1)] = True
             interior &= ~folded
-    return VertexPixels(value, visible, interior, px)
+    return VertexPixels(value, rgb, visible, interior, px)
 
 
 def _depth_buffer(plotter, w, h) -> np.ndarray:

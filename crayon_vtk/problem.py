@@ -13,6 +13,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .appearance import Appearance
 from .backends.base import Problem
 from .errors import SolveError
 from .light_sphere import LightSphere
@@ -195,7 +196,7 @@ def build_problem(
     frame : Frame, the normalised coordinates of the numerics
     strokes : list of Stroke, the input
     current : (n,) float, every vertex's intensity under the current rig
-    material : Material
+    material : Material or Appearance (per vertex of ``prepared``, fixed lights included)
     eye : (3,) float, world position of the eye (specular term)
     effects : Effects, the terms the solve simulates
     options : SolveOptions
@@ -227,7 +228,10 @@ def build_problem(
     (10, True)
     """
     pm = prepared
-    field_ = build_target(current, strokes, pm, falloff=options.falloff, max_strength=MAX_STRENGTH)
+    albedo = material.albedo if isinstance(material, Appearance) else None
+    field_ = build_target(
+        current, strokes, pm, falloff=options.falloff, max_strength=MAX_STRENGTH, albedo=albedo
+    )
     warnings = []
     if len(field_.conflicts):
         warnings.append(
@@ -271,7 +275,7 @@ def build_problem(
         field_.target[ids],
         weights,
         groups,
-        material,
+        material.take(ids) if isinstance(material, Appearance) else material,
         frame.to_local(eye),
         effects,
         exposure_gain=gain if options.exposure_gain > 0 else None,

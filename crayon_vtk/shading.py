@@ -22,7 +22,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .appearance import Appearance
 from .material import Material
+from .spotlight import luminance
 
 _SPEC_FLOOR = 1e-5  # VTK's max(1e-5, R.V) before the power
 
@@ -100,6 +102,9 @@ class LightArrays:
     exponent_slope : (m,) float, optional
         d(exponent)/d(cone) for soft spots, whose exponent follows the cone
         (:func:`crayon_vtk.spotlight.soft_exponent`); 0 (the default) for a fixed exponent.
+    chroma : (m, 3) float, optional
+        Each light's colour divided by its luminance (ones, the default, for white). Only a
+        coloured surface (:class:`~crayon_vtk.appearance.Appearance`) tells colours apart.
     """
 
     position: np.ndarray
@@ -110,10 +115,13 @@ class LightArrays:
     attenuation: np.ndarray
     is_spot: np.ndarray
     exponent_slope: np.ndarray | None = None
+    chroma: np.ndarray | None = None
 
     def __post_init__(self):
         if self.exponent_slope is None:
             self.exponent_slope = np.zeros(len(self.intensity))
+        if self.chroma is None:
+            self.chroma = np.ones((len(self.intensity), 3))
 
     @property
     def m(self) -> int:
@@ -141,7 +149,14 @@ class LightArrays:
             attenuation=att,
             is_spot=cone_deg <= 90.0,
             exponent_slope=np.array([s.exponent_slope for s in lights]),
+            chroma=np.array([light_chroma(s.color) for s in lights]),
         )
+
+
+def light_chroma(color) -> np.ndarray:
+    """(3,) colour divided by its luminance (white where the colour is black)."""
+    lum = luminance(color)
+    return np.asarray(color, dtype=float) / lum if lum > 0 else np.ones(3)
 
 
 @dataclass
@@ -212,7 +227,9 @@ def shade(
         Vertex positions (in the lights' frame) and unit normals.
     lights : LightArrays
         ``m`` lights in the same frame.
-    material : Material
+    material : Material or Appearance
+        Uniform white coefficients, or per-vertex colours (n rows, one per point) whose
+        luminance is returned.
     eye : (3,) float, optional
         Eye position for the specular term (required when ``effects.specular``).
     effects : Effects, optional
@@ -234,7 +251,7 @@ def shade(
     Returns
     -------
     c : (n,) float
-        Unclamped intensity.
+        Unclamped intensity (luminance for an :class:`Appearance`).
     grad : LightGradient
         Only when ``weights`` is given or ``jacobian`` is true.
     """
@@ -243,8 +260,14 @@ def shade(
     N = np.asarray(normals, dtype=float)
     n, m = len(X), lights.m
     want_grad = weights is not None or jacobian
-    ka, kd, ks = material.ambient, material.diffuse, material.specular
-    c = np.full(n, ka)
+    if isinstance(material, Appearance):
+        ka = material.base_luminance()
+        kd, ks = material.light_coefficients(lights.chroma)
+        p = material.specular_power[:, None]
+    else:
+        ka, kd, ks = material.ambient, material.diffuse, material.specular
+        p = material.specular_power
+    c = np.full(n, 0.0) + ka
     if m == 0:
         if not want_grad:
             return c
@@ -281,7 +304,7 @@ def shade(
     active = g > 0.0
     df = np.where(active, g, 0.0)
     I = lights.intensity
-    c = c + kd * (df @ I)
+    c = c + (kd * df) @ I
 
     if effects.specular:
         if eye is None:
@@ -291,10 +314,9 @@ def shade(
         Vr = V - 2.0 * np.einsum("nk,nk->n", N, V)[:, None] * N  # rv = reflect(L, N).V = L.Vr
         rv = np.einsum("nmk,nk->nm", L, Vr)
         mrv = np.maximum(rv, _SPEC_FLOOR)
-        p = material.specular_power
         pw = mrv**p
         sf = np.where(active, att * pw, 0.0)
-        c = c + ks * (sf @ I)
+        c = c + (ks * sf) @ I
     else:
         pw = sf = rv = Vr = 0.0
 
@@ -341,3 +363,48 @@ def shade(
         gP += np.einsum("nm,nk->mk", full(delta) * w, Vr)
     gA = np.einsum("nm,nmk->mk", full(dir_coef) * w, L)
     return c, LightGradient(gP, gA, (full(dI) * w).sum(axis=0), (full(dpsi) * w).sum(axis=0))
+
+
+def shade_rgb(
+    points,
+    normals,
+    lights: LightArrays,
+    appearance: Appearance,
+    *,
+    eye=None,
+    effects=None,
+    shadow=None,
+):
+    """Per-vertex RGB, unclamped: each light's diffuse and specular terms in its own colour.
+
+    Parameters
+    ----------
+    points, normals : (n, 3) float
+    lights : LightArrays
+    appearance : Appearance
+        n rows.
+    eye, effects, shadow :
+        As in :func:`shade`.
+
+    Returns
+    -------
+    (n, 3) float
+        Its luminance is ``shade(points, normals, lights, appearance, ...)``.
+    """
+    n = len(points)
+    rgb = appearance.ambient + appearance.emission
+    zeros, ones = np.zeros((n, 3)), np.ones((n, 3))
+    unit_diffuse = Appearance(zeros, ones, zeros, appearance.specular_power, zeros, np.ones(n))
+    unit_specular = Appearance(zeros, zeros, ones, appearance.specular_power, zeros, np.ones(n))
+    for j in range(lights.m):
+        one = LightArrays(
+            *(getattr(lights, f)[j : j + 1] for f in LightArrays.__dataclass_fields__)
+        )
+        column = None if shadow is None else np.asarray(shadow)[:, j : j + 1]
+        kw = dict(eye=eye, effects=effects, shadow=column)
+        diffuse = shade(points, normals, one, unit_diffuse, **kw)
+        rgb = rgb + appearance.diffuse * lights.chroma[j] * diffuse[:, None]
+        if appearance.has_specular and (effects is None or effects.specular):
+            specular = shade(points, normals, one, unit_specular, **kw)
+            rgb = rgb + appearance.specular * lights.chroma[j] * specular[:, None]
+    return rgb

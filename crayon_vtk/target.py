@@ -7,6 +7,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+#: Smallest colour luminance a stroke's step is scaled by (viridis's darkest is 0.07).
+MIN_ALBEDO = 0.3
+
 
 @dataclass
 class TargetField:
@@ -48,6 +51,7 @@ def build_target(
     k_gain: float = 0.5,
     falloff: float = 0.05,
     max_strength: float = 3.0,
+    albedo=None,
 ) -> TargetField:
     """Target field for ``strokes`` starting from ``current`` (n,) intensities.
 
@@ -56,7 +60,9 @@ def build_target(
     (fraction of the bounding-box diagonal) of a hit vertex moves by its nearest hit's
     change times ``(1 - (d / r)^2)^2``, so the field varies gradually (paper 4.1).
     Vertices painted both bright and dark are conflicts: reported, and left unchanged rather
-    than averaged.
+    than averaged. ``albedo`` (n,), the luminance of each vertex's surface colour, scales
+    the step (floored at :data:`MIN_ALBEDO`): a stroke asks a dark-coloured region for the
+    change its colour can show, as it asks a white one for the full step.
     """
     current = np.clip(np.asarray(current, dtype=float), 0.0, 1.0)
     bright, dark = accumulate(strokes, prepared.n_points, max_strength)
@@ -65,6 +71,8 @@ def build_target(
     hit = np.flatnonzero(signed != 0)
     sign = np.sign(signed[hit])
     step = (base_step + k_gain * prepared.k[hit]) * np.sqrt(np.abs(signed[hit]))
+    if albedo is not None:
+        step = step * np.maximum(np.asarray(albedo, float)[hit], MIN_ALBEDO)
     target = current.copy()
     target[hit] = np.clip(current[hit] + sign * step, 0.0, 1.0)
     delta = np.zeros(prepared.n_points)
