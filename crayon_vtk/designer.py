@@ -17,7 +17,7 @@ from .mesh import PreparedMesh
 from .objective import DOF_KINDS
 from .problem import build_problem
 from .render import mesh_actor, set_scene_lights
-from .scene import is_scene_source, read_scene
+from .scene import OVERLAY_PREFIX, is_scene_source, read_scene
 from .scene_lights import split_lights
 from .shading import Effects, Frame, LightArrays, shade, shade_rgb
 from .solver import SolveOptions, SolveResult, staged_solve
@@ -440,7 +440,8 @@ class LightDesigner:
         """
         if self.scene is None:
             actor = mesh_actor(self.mesh, self.material)
-            plotter.add_actor(actor, reset_camera=True)
+            # the overlay prefix: a scene read from this plotter leaves the design's own mesh out
+            plotter.add_actor(actor, reset_camera=True, name=f"{OVERLAY_PREFIX}mesh-{id(self)}")
             set_scene_lights(plotter, self._lights)
             return actor
         renderer = getattr(plotter, "renderer", plotter)

@@ -203,14 +203,16 @@ class CrayonComponent:
 
     # -- session ---------------------------------------------------------------------
     def enable(
-        self, mesh, *, show_help: bool = True, show_status: bool = True, **designer_options
+        self, mesh=None, *, show_help: bool = True, show_status: bool = True, **designer_options
     ) -> LightDesigner:
-        """Start a design session on ``mesh`` and show it in the plotter.
+        """Start a design session on ``mesh``, or on the plotter's own scene.
 
         Parameters
         ----------
-        mesh : pyvista.DataSet | str | pathlib.Path | LightDesigner
-            The model (or a ready designer, whose state is kept).
+        mesh : pyvista.DataSet | str | pathlib.Path | LightDesigner, optional
+            The model (or a ready designer, whose state is kept). ``None``: design for the
+            plotter's visible surface actors as they are, with their colours, under the
+            plotter's own lights; only the lights change (see :class:`LightDesigner`).
         show_help : bool
             Show the key bindings in the upper-left corner (``h`` toggles).
         show_status : bool
@@ -237,16 +239,14 @@ class CrayonComponent:
                 raise InvalidArgumentError("designer options cannot be given with a LightDesigner")
             designer, owned = mesh, False
         else:
-            designer, owned = (
-                LightDesigner(mesh, **designer_options),
-                True,
-            )  # validate before tearing down
+            source = self._plotter if mesh is None else mesh
+            designer, owned = LightDesigner(source, **designer_options), True
         self._teardown_scene()
         self._release_designer()
         if self._user_lights is None:  # a second enable() keeps the lights of the first
             self._user_lights = scene_lights(self._plotter)
         self.designer, self._owns_designer = designer, owned
-        self.actor = designer.add_to(self._plotter)
+        self.actor = designer.add_to(self._plotter)  # None for the plotter's own scene
         if self._cursor is None:
             self._cursor = BrushCursor(self._plotter)
         if self._mouse is None and self._plotter.iren is not None:
@@ -651,7 +651,7 @@ class CrayonComponent:
         d = self.designer
         if d is None:
             return
-        set_scene_lights(self._plotter, d.lights)
+        set_scene_lights(self._plotter, d.rendered_lights())
         self._glyphs.update(d.lights, d.prepared.diagonal)
         pm = d.prepared
         self._marks.show_pending(

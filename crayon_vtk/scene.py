@@ -250,10 +250,13 @@ def _actor_part(name, actor, notes: list) -> ScenePart | None:
             "normals; add it with smooth_shading=True for the model to match the pixels"
         )
     colors = _mapped_colors(mapper, surf, name, notes)
-    world = pv.PolyData()
-    world.copy_structure(surf)
     matrix = _matrix(actor)
-    world.points = _transform_points(matrix, surf.points)
+    # new arrays throughout: the user's mesh is never written to
+    world = pv.PolyData(
+        _transform_points(matrix, surf.points),
+        faces=np.array(surf.faces, copy=True),
+        strips=np.array(surf.strips, copy=True),
+    )
     if smooth:
         world.point_data["Normals"] = _transform_normals(matrix, normals)
         world.point_data.active_normals_name = "Normals"
