@@ -23,7 +23,12 @@ def main(argv=None) -> int:
         "--show", action="store_true", help="open a window with the result afterwards"
     )
     view = sub.add_parser("view", help="open the Qt viewer (needs the 'qt' extra and a display)")
-    view.add_argument("mesh", nargs="?", help="mesh file (default: the embedded frog skeleton)")
+    view.add_argument(
+        "mesh",
+        nargs="*",
+        help="mesh file(s) or a .vtm MultiBlock; several open as one scene "
+        "(default: the embedded frog skeleton)",
+    )
     _add_serve(sub)
     add_match_parser(sub)
     args = parser.parse_args(argv)
@@ -41,7 +46,8 @@ def main(argv=None) -> int:
             return 0
         from .viewer import run_viewer
 
-        return run_viewer(args.mesh)
+        meshes = args.mesh
+        return run_viewer(meshes[0] if len(meshes) == 1 else (meshes or None))
     except CrayonError as exc:
         print(f"crayon-vtk: {exc}", file=sys.stderr)
         return 2

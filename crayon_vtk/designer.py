@@ -180,6 +180,42 @@ class LightDesigner:
             part.appearance.take(pm.input_point_ids[pm.part == k]) for k, part in enumerate(parts)
         )
 
+    def refresh_scene(self) -> bool:
+        """Read the scene's actors again after the user changed them (colours, visibility).
+
+        The lights and their history stay. Returns whether the surface kept its vertices;
+        when it did not (an actor shown or hidden), pending strokes and what earlier inputs
+        painted refer to vertices that are gone, so they are dropped.
+
+        Raises
+        ------
+        InvalidArgumentError
+            For a designer not made from a plotter or renderer.
+        UnsupportedSceneError
+            When the scene can no longer be modelled; the designer is then unchanged.
+        """
+        if self.scene is None or self.scene.renderer is None:
+            raise InvalidArgumentError("only a designer made from a plotter reads its scene again")
+        old_points = self.prepared.points
+        scene, prepared, appearance = self.scene, self.prepared, self.appearance
+        try:
+            self._read_scene(self.scene.renderer)
+        except Exception:
+            self.scene, self.prepared, self.appearance = scene, prepared, appearance
+            raise
+        same = self.prepared.points.shape == old_points.shape and np.array_equal(
+            self.prepared.points, old_points
+        )
+        if not same:
+            self.frame = Frame(self.prepared.center.copy(), self.prepared.diagonal)
+            self.pending_strokes = []
+            self._past_hits = np.zeros(0, int)
+            self._history = [
+                replace(s, input=(), past_hits=np.zeros(0, int)) for s in self._history
+            ]
+            self._backend_obj = None
+        return same
+
     @property
     def part_names(self) -> list[str]:
         """Name of each part (``mesh["crayon_part"]`` indexes this list)."""

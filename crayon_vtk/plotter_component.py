@@ -266,6 +266,17 @@ class CrayonComponent:
         self._emit("designer")
         return designer
 
+    def refresh_scene(self) -> None:
+        """Read the plotter's actors again after their colours or visibility changed
+        (:meth:`LightDesigner.refresh_scene`); the lights stay."""
+        d = self._require()
+        if not d.refresh_scene():
+            self._marks.clear()
+        self.message = f"{d.mesh.n_points} vertices in {len(d.part_names)} part(s)"
+        self._sync()
+        self._render()
+        self._emit("designer")
+
     def disable(self, *, keep_lights: bool = False) -> None:
         """End the session: remove observers, marks, glyphs and texts (the mesh stays).
 

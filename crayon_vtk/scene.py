@@ -146,6 +146,41 @@ def read_scene(source, *, material: Material | None = None) -> Scene:
     return Scene(parts, renderer, lights, notes)
 
 
+def read_parts(sources) -> list[tuple[str, pv.DataSet]]:
+    """(name, dataset) of each part of a scene to open: mesh paths or datasets, a
+    MultiBlock or a ``.vtm`` file (one part per non-empty block).
+
+    Raises
+    ------
+    InvalidMeshError
+        For a path that is not a readable mesh, or nothing to open.
+    """
+    from pathlib import Path
+
+    from .errors import InvalidMeshError
+
+    items = list(sources) if isinstance(sources, (list, tuple)) else [sources]
+    out = []
+    for item in items:
+        name = Path(item).name if isinstance(item, (str, Path)) else f"part {len(out)}"
+        if isinstance(item, (str, Path)):
+            if not Path(item).is_file():
+                raise InvalidMeshError(f"{item}: no such mesh file")
+            try:
+                item = pv.read(item)
+            except Exception as exc:  # pyvista/VTK raise many types for unreadable files
+                raise InvalidMeshError(f"{name}: not a mesh pyvista can read ({exc})") from None
+        if isinstance(item, pv.MultiBlock):
+            out += [(f"{name}/{block}", data) for block, data in _blocks(item)]
+        elif isinstance(item, pv.DataSet) and item.n_points:
+            out.append((name, item))
+        else:
+            raise InvalidMeshError(f"{name}: not a mesh with points")
+    if not out:
+        raise InvalidMeshError("nothing to open: no part has points")
+    return out
+
+
 def _is_actor(item) -> bool:
     from vtkmodules.vtkRenderingCore import vtkActor
 

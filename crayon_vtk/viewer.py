@@ -15,8 +15,10 @@ The keys of the component work while the 3-D view has the focus (``l`` bright pe
 dark pen, ``n`` rotate, Enter solve, ``u`` undo, ``y`` redo, ``a`` repeat, ``[``/``]`` brush,
 ``h`` help); the menus add the usual Ctrl+O / Ctrl+S / Ctrl+Z / Ctrl+Shift+Z shortcuts.
 
-Run it with ``crayon-vtk view MESH`` or ``python -m crayon_vtk view MESH``; with no mesh it
-opens the embedded frog skeleton (:func:`crayon_vtk.data.frog_skeleton`).
+Run it with ``crayon-vtk view MESH [MESH ...]`` or ``python -m crayon_vtk view MESH``; with
+no mesh it opens the embedded frog skeleton (:func:`crayon_vtk.data.frog_skeleton`). Several
+meshes, or a ``.vtm`` MultiBlock (one part per block), open into one scene, each part in its
+own colour; a Parts dock sets each part's colour and visibility.
 """
 
 from __future__ import annotations
@@ -41,7 +43,11 @@ else:
 
 from . import plotter_component  # noqa: F401  (registers plotter.crayon)
 
-MESH_FILTER = "Meshes (*.ply *.stl *.obj *.vtk *.vtp *.vtu *.g *.off *.glb *.gltf);;All files (*)"
+MESH_FILTER = (
+    "Meshes (*.ply *.stl *.obj *.vtk *.vtp *.vtu *.vtm *.g *.off *.glb *.gltf);;All files (*)"
+)
+#: Colours of the parts of a scene, in order (bone, then distinct muted hues).
+PART_COLORS = ("ivory", "lightsteelblue", "tan", "palegreen", "lightpink", "khaki")
 LIGHTS_FILTER = "Lights JSON (*.json);;All files (*)"
 IMAGE_FILTER = "PNG image (*.png);;All files (*)"
 DOF_NAMES = ("position", "direction", "intensity", "cone")
@@ -142,6 +148,44 @@ if _QT_ERROR is None:
             elif kind == QtCore.QEvent.Type.Leave:
                 self._on_highlight(None)
             return False
+
+    class PartsPanel(QtWidgets.QWidget):
+        """The parts of a scene: per part a colour button and a visibility box."""
+
+        def __init__(self, on_color, on_visible, parent=None):
+            super().__init__(parent)
+            self._on_color, self._on_visible = on_color, on_visible
+            self.setLayout(QtWidgets.QVBoxLayout())
+            self.rows: list = []
+
+        def show_parts(self, names, colors, visible) -> None:
+            layout = self.layout()
+            while layout.count():
+                item = layout.takeAt(0)
+                if item.widget() is not None:
+                    item.widget().deleteLater()
+            self.rows = []
+            for i, (name, rgb, shown) in enumerate(zip(names, colors, visible)):
+                row = QtWidgets.QWidget()
+                box = QtWidgets.QHBoxLayout(row)
+                box.setContentsMargins(0, 0, 0, 0)
+                check = QtWidgets.QCheckBox(name)
+                check.setChecked(shown)
+                check.toggled.connect(lambda on, i=i: self._on_visible(i, on))
+                button = QtWidgets.QPushButton()
+                button.setIcon(_swatch(rgb))
+                button.setToolTip(f"Colour of {name}")
+                button.clicked.connect(lambda _c=False, i=i: self._ask_color(i))
+                box.addWidget(button)
+                box.addWidget(check, 1)
+                layout.addWidget(row)
+                self.rows.append((check, button))
+            layout.addStretch(1)
+
+        def _ask_color(self, index: int) -> None:
+            color = QtWidgets.QColorDialog.getColor(parent=self)
+            if color.isValid():
+                self._on_color(index, (color.redF(), color.greenF(), color.blueF()))
 
     class SolveProgress:
         """Status-bar stage label and progress bar; called on the GUI thread with each of
@@ -278,13 +322,18 @@ if _QT_ERROR is None:
             self.crayon.add_listener(self._on_crayon)
             self.crayon.bind_key("Return", self.solve)
             self.crayon.bind_key("a", self.repeat_last)
+            self.part_actors: list = []
             if mesh is None:
                 from .data import frog_skeleton
 
                 mesh, self.mesh_name = frog_skeleton(), "frog skeleton (embedded)"
             elif isinstance(mesh, (str, Path)):
                 self.mesh_name = Path(mesh).name
-            self.crayon.enable(mesh, show_status=False, **self.designer_options)
+            if _is_scene(mesh):
+                self._enable_scene(mesh)
+            else:
+                self.crayon.enable(mesh, show_status=False, **self.designer_options)
+            self._show_parts()
             self._set_title()
 
         # -- construction ------------------------------------------------------------
@@ -433,6 +482,12 @@ if _QT_ERROR is None:
             dock.setWidget(self.lights_panel)
             self.addDockWidget(QtCore.Qt.DockWidgetArea.RightDockWidgetArea, dock)
             self.lights_dock = dock
+            parts = QtWidgets.QDockWidget("Parts", self)
+            parts.setObjectName("parts-dock")
+            self.parts_panel = PartsPanel(self.set_part_color, self.set_part_visible)
+            parts.setWidget(self.parts_panel)
+            self.addDockWidget(QtCore.Qt.DockWidgetArea.RightDockWidgetArea, parts)
+            self.parts_dock = parts
 
         # -- component events ----------------------------------------------------------
         def _on_crayon(self, event: str) -> None:
@@ -609,6 +664,77 @@ if _QT_ERROR is None:
             """Per-light DOF switches from the lights panel -> :meth:`LightDesigner.set_dofs`."""
             self.designer.set_dofs(index, **switches)
 
+        # -- scenes of several parts ---------------------------------------------------
+        def _enable_scene(self, sources) -> None:
+            """Add each part in its own colour and design for them all (one scene)."""
+            from .scene import read_parts
+
+            parts = read_parts(sources)
+            old = list(self.part_actors)
+            actors = [
+                self.plotter.add_mesh(
+                    data,
+                    color=PART_COLORS[i % len(PART_COLORS)],
+                    smooth_shading=True,
+                    name=f"part {i}: {name}",
+                    reset_camera=False,
+                )
+                for i, (name, data) in enumerate(parts)
+            ]
+            try:
+                for actor in old:
+                    actor.SetVisibility(False)
+                self.plotter.reset_camera()
+                self.crayon.enable(show_status=False, **self.designer_options)
+            except CrayonError:
+                for actor in actors:
+                    self.plotter.remove_actor(actor, render=False)
+                for actor in old:
+                    actor.SetVisibility(True)
+                raise
+            for actor in old:
+                self.plotter.remove_actor(actor, render=False)
+            self.part_actors = actors
+
+        def _show_parts(self) -> None:
+            d = self.designer
+            if d.scene is None or not self.part_actors:
+                self.parts_panel.show_parts([d.part_names[0]], [(1.0, 1.0, 1.0)], [True])
+                self.parts_panel.setEnabled(False)
+                return
+            names = [name for name, _ in self._named_parts()]
+            colors = [a.prop.color.float_rgb for a in self.part_actors]
+            visible = [bool(a.GetVisibility()) for a in self.part_actors]
+            self.parts_panel.show_parts(names, colors, visible)
+            self.parts_panel.setEnabled(True)
+
+        def _named_parts(self):
+            names = {id(a): k for k, a in self.plotter.renderer.actors.items()}
+            return [(names.get(id(a), "part"), a) for a in self.part_actors]
+
+        def set_part_color(self, index: int, rgb) -> None:
+            """Give part ``index`` the colour ``rgb``; the design reads it (lights stay)."""
+            self.part_actors[index].prop.color = rgb
+            self.crayon.refresh_scene()
+            self._show_parts()
+
+        def set_part_visible(self, index: int, visible: bool) -> bool:
+            """Show or hide part ``index``; the design then covers the visible parts only.
+
+            Returns whether it took effect (hiding the last visible part does not).
+            """
+            actor = self.part_actors[index]
+            actor.SetVisibility(bool(visible))
+            try:
+                self.crayon.refresh_scene()
+            except CrayonError as exc:
+                actor.SetVisibility(not visible)
+                self.show_error("Parts", str(exc))
+                self._show_parts()
+                return False
+            self._show_parts()
+            return True
+
         def open_mesh(self, path) -> bool:
             """Start a new session on the mesh at ``path``; on failure keep the current one.
 
@@ -618,11 +744,18 @@ if _QT_ERROR is None:
                 Whether the mesh was opened (an error dialog says why not).
             """
             try:
-                self.crayon.enable(path, show_status=False, **self.designer_options)
+                if _is_scene(path):
+                    self._enable_scene(path)
+                else:
+                    self.crayon.enable(path, show_status=False, **self.designer_options)
+                    for actor in self.part_actors:
+                        self.plotter.remove_actor(actor, render=False)
+                    self.part_actors = []
             except CrayonError as exc:
-                self.show_error("Open mesh", f"Cannot open {Path(path).name}:\n{exc}")
+                self.show_error("Open mesh", f"Cannot open {_label(path)}:\n{exc}")
                 return False
-            self.mesh_name = Path(path).name
+            self.mesh_name = _label(path)
+            self._show_parts()
             self._set_title()
             return True
 
@@ -729,6 +862,23 @@ if _QT_ERROR is None:
             self.deleteLater()
 
 
+def _is_scene(source) -> bool:
+    """Several meshes, or a MultiBlock (a .vtm file): one scene of parts."""
+    import pyvista as pv
+
+    if isinstance(source, (list, tuple)):
+        return True
+    if isinstance(source, pv.MultiBlock):
+        return True
+    return isinstance(source, (str, Path)) and Path(source).suffix.lower() == ".vtm"
+
+
+def _label(source) -> str:
+    if isinstance(source, (list, tuple)):
+        return ", ".join(_label(s) for s in source)
+    return Path(source).name if isinstance(source, (str, Path)) else type(source).__name__
+
+
 def _has_display() -> bool:
     if os.environ.get("QT_QPA_PLATFORM", "").split(":")[0] not in ("", "xcb", "wayland"):
         return True
@@ -742,8 +892,9 @@ def run_viewer(mesh_path=None, argv=None) -> int:
 
     Parameters
     ----------
-    mesh_path : str | pathlib.Path, optional
-        Mesh to open; ``None`` opens the embedded frog skeleton.
+    mesh_path : str | pathlib.Path | list, optional
+        Mesh to open, or several (or a ``.vtm`` file) to open as one scene; ``None`` opens
+        the embedded frog skeleton.
     argv : list of str, optional
         Arguments for ``QApplication`` (default: the program name only).
 
@@ -776,16 +927,19 @@ def run_viewer(mesh_path=None, argv=None) -> int:
     mesh = None
     if mesh_path is not None:
         from .mesh import PreparedMesh
+        from .scene import read_parts
 
         try:
-            mesh = PreparedMesh(mesh_path)
+            mesh = read_parts(mesh_path) if _is_scene(mesh_path) else PreparedMesh(mesh_path)
         except CrayonError as exc:
             print(f"crayon-vtk view: {exc}", file=sys.stderr)
             return 2
+        if isinstance(mesh, list):
+            mesh = mesh_path  # checked; the viewer reads the parts with their names
     app = QtWidgets.QApplication.instance() or QtWidgets.QApplication(list(argv or sys.argv[:1]))
     viewer = CrayonViewer(mesh)
     if mesh_path is not None:
-        viewer.mesh_name = Path(mesh_path).name
+        viewer.mesh_name = _label(mesh_path)
         viewer._set_title()
     viewer.resize(1100, 750)
     viewer.show()

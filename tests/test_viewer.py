@@ -385,3 +385,47 @@ def _collect_garbage_after_each_test():
     and not at a random later point (possibly in another module's test)."""
     yield
     gc.collect()
+
+
+def test_viewer_opens_several_meshes_as_one_scene(xvfb_display, qtbot, tmp_path):
+    import pyvista as pv
+
+    from crayon_vtk.viewer import CrayonViewer
+
+    blocks = pv.MultiBlock(
+        {
+            "pelvis": pv.read(mesh_path("pelvis_left_vhf.ply")),
+            "femur": pv.read(mesh_path("femur_left_vhf.ply")),
+        }
+    )
+    vtm = tmp_path / "hip.vtm"
+    blocks.save(vtm)
+    win = CrayonViewer(vtm, designer_options={"backend": "numpy"}, modal_dialogs=False)
+    win.show()
+    qtbot.waitExposed(win)
+    try:
+        d = win.designer
+        assert len(win.part_actors) == 2 and d.scene is not None
+        assert len(win.parts_panel.rows) == 2
+        assert sorted(set(d.mesh["crayon_part"].tolist())) == [0, 1]
+        n_both = d.mesh.n_points
+        # colour: the actor and the design's model change, the lights stay
+        lights = d.lights + d.fixed_lights
+        win.set_part_color(0, (1.0, 0.0, 0.0))
+        assert win.part_actors[0].prop.color.float_rgb == pytest.approx((1.0, 0.0, 0.0))
+        red = d.appearance.diffuse[d.prepared.part == 0]
+        assert np.allclose(red[:, 1:], 0.0) and red[:, 0].min() > 0
+        assert d.lights + d.fixed_lights == lights
+        # visibility: the design covers the visible part only
+        assert win.set_part_visible(1, False)
+        assert d.mesh.n_points < n_both and set(d.mesh["crayon_part"].tolist()) == {0}
+        assert not win.set_part_visible(0, False)  # the last visible part stays
+        assert win.part_actors[0].GetVisibility() and "no visible surface" in win.last_error
+        assert win.set_part_visible(1, True) and win.designer.mesh.n_points == n_both
+        # a solve on the scene
+        ids = np.flatnonzero(d.prepared.part == 1)[:60]
+        d.paint(ids, pen="bright")
+        assert win.solve() and win.wait_for_solve()
+        assert win.last_result is not None and win.last_result.accepted
+    finally:
+        _close(win)
