@@ -17,7 +17,7 @@ from .mesh import PreparedMesh
 from .objective import DOF_KINDS
 from .problem import build_problem
 from .render import mesh_actor, set_scene_lights
-from .scene import OVERLAY_PREFIX, is_scene_source, read_scene
+from .scene import OVERLAY_PREFIX, has_shadow_pass, is_scene_source, read_scene
 from .scene_lights import split_lights
 from .shading import Effects, Frame, LightArrays, shade, shade_rgb
 from .solver import SolveOptions, SolveResult, staged_solve
@@ -106,6 +106,12 @@ class LightDesigner:
         Style of the default light and of the lights solves add. Soft spots fade out before
         their cone edge (exponent tied to the cone), so no hard disc edge shows on the
         model; ``"hard"`` keeps the paper's exponent-1 spots and VTK's hard cut-off.
+    shadows : bool, optional
+        Whether the model includes VTK's shadow maps (``plotter.enable_shadows()``): each
+        light's diffuse and specular terms times its shadow factor, recomputed as the solve
+        moves the lights, and new lights placed with ray-cast visibility so that dark
+        strokes can be met by shadowing. ``None`` (the default) follows the scene: on when
+        the plotter it was made from renders shadows, else off (no maps, no rays: no cost).
 
     Examples
     --------
@@ -128,12 +134,17 @@ class LightDesigner:
         seed: int = 0,
         backend: str = "auto",
         spots: str = "soft",
+        shadows: bool | None = None,
     ):
         if backend not in BACKENDS:
             raise InvalidArgumentError(f"backend must be one of {BACKENDS}, got {backend!r}")
         if spots not in SPOT_STYLES:
             raise InvalidArgumentError(f"spots must be one of {SPOT_STYLES}, got {spots!r}")
         self.spots = spots
+        if shadows not in (None, True, False):
+            raise InvalidArgumentError(f"shadows must be None, True or False, got {shadows!r}")
+        self._shadows = shadows
+        self._shadow_maps = None
         if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)):
             raise InvalidArgumentError(f"seed must be an integer, got {seed!r}")
         self.material = Material.coerce(material)
@@ -147,10 +158,10 @@ class LightDesigner:
             self._read_scene(mesh)
         else:
             self.prepared = mesh if isinstance(mesh, PreparedMesh) else PreparedMesh(mesh)
-        if backend == "gpu" and self.appearance is not None:
+        if backend == "gpu" and (self.appearance is not None or shadows):
             raise InvalidArgumentError(
-                "backend='gpu' models one uniform white material; a scene with its own "
-                "colours solves on backend='numpy' (or 'auto')"
+                "backend='gpu' models one uniform white material without shadows; a scene "
+                "with its own colours or shadows solves on backend='numpy' (or 'auto')"
             )
         self.seed = int(seed)
         self.backend = backend
@@ -214,6 +225,7 @@ class LightDesigner:
                 replace(s, input=(), past_hits=np.zeros(0, int)) for s in self._history
             ]
             self._backend_obj = None
+        self._shadow_maps = None
         return same
 
     @property
@@ -247,7 +259,9 @@ class LightDesigner:
         camera = self.camera() if camera is None else camera
         if hasattr(camera, "camera") and hasattr(camera.camera, "GetPosition"):
             camera = camera.camera
-        world = [f.in_world(camera).as_spotlight(self.frame.scale) for f in self.fixed_lights]
+        placed = [f.in_world(camera) for f in self.fixed_lights]
+        world = [f.as_spotlight(self.frame.scale) for f in placed]
+        shadow = self._shadow([f.to_vtk() for f in placed])
         eye = self._eye_for(camera)
         unlit = surface.with_emission(np.zeros((surface.n, 3)))
         pm = self.prepared
@@ -258,12 +272,42 @@ class LightDesigner:
             unlit,
             eye=self.frame.to_local(eye),
             effects=Effects.for_scene(world, surface),
+            shadow=shadow,
         )
         return surface.with_emission(rgb - unlit.ambient)
 
     def rendered_lights(self) -> list:
         """What the plotter shows: the fixed lights, then the designed spotlights."""
         return list(self.fixed_lights) + list(self._lights)
+
+    @property
+    def shadows(self) -> bool:
+        """Whether the model includes VTK's shadows (see the ``shadows`` parameter)."""
+        if self._shadows is not None:
+            return self._shadows
+        renderer = self.scene.renderer if self.scene is not None else None
+        return renderer is not None and has_shadow_pass(renderer)
+
+    @shadows.setter
+    def shadows(self, value) -> None:
+        if value not in (None, True, False):
+            raise InvalidArgumentError(f"shadows must be None, True or False, got {value!r}")
+        self._shadows = value
+
+    def shadow_maps(self):
+        """The :class:`~crayon_vtk.shadow_map.ShadowMaps` of this surface (built once)."""
+        if self._shadow_maps is None:
+            from .shadow_map import ShadowMaps
+
+            self._shadow_maps = ShadowMaps(self.mesh)
+        return self._shadow_maps
+
+    def _shadow(self, lights, points=None):
+        """(n, m) shadow factors of world ``lights`` (Spotlight/vtkLight), or None."""
+        if not self.shadows or not lights:
+            return None
+        points = self.prepared.points if points is None else points
+        return self.shadow_maps().factors(list(lights), points)
 
     # -- state ---------------------------------------------------------------------------
     @property
@@ -389,7 +433,9 @@ class LightDesigner:
     def effects(self, lights=None) -> Effects:
         """The lighting terms the scene calls for (see :class:`Effects`)."""
         surface = self.material if self.appearance is None else self.appearance
-        return Effects.for_scene(self._lights if lights is None else coerce_lights(lights), surface)
+        rig = self._lights if lights is None else coerce_lights(lights)
+        effects = Effects.for_scene(rig, surface)
+        return replace(effects, shadows=True) if self.shadows and rig else effects
 
     # -- model ---------------------------------------------------------------------------
     def intensities(self, lights=None, camera=None) -> np.ndarray:
@@ -408,18 +454,7 @@ class LightDesigner:
             The luminance (Rec. 709) of :meth:`colors` before VTK's clamp; on a white
             surface under white lights, the grey level.
         """
-        rig = self._lights if lights is None else coerce_lights(lights)
-        eye = self._eye_for(camera)
-        pm = self.prepared
-        surface = self._surface(camera)
-        return shade(
-            self.frame.to_local(pm.points),
-            pm.normals,
-            LightArrays.from_spotlights(rig, self.frame),
-            surface,
-            eye=self.frame.to_local(eye),
-            effects=Effects.for_scene(rig, surface),
-        )
+        return self._model(lights, camera, rgb=False)
 
     def colors(self, lights=None, camera=None) -> np.ndarray:
         """Modelled RGB of every vertex, as VTK renders the scene (clamped to [0, 1]).
@@ -447,21 +482,24 @@ class LightDesigner:
         (True, True)
         >>> p.close()
         """
+        return np.clip(self._model(lights, camera, rgb=True), 0.0, 1.0)
+
+    def _model(self, lights, camera, *, rgb: bool) -> np.ndarray:
         rig = self._lights if lights is None else coerce_lights(lights)
-        eye = self._eye_for(camera)
         pm = self.prepared
         surface = self._surface(camera)
-        if isinstance(surface, Material):
+        if rgb and isinstance(surface, Material):
             surface = Appearance.uniform(surface, pm.n_points)
-        rgb = shade_rgb(
+        model = shade_rgb if rgb else shade
+        return model(
             self.frame.to_local(pm.points),
             pm.normals,
             LightArrays.from_spotlights(rig, self.frame),
             surface,
-            eye=self.frame.to_local(eye),
-            effects=Effects.for_scene(rig, surface),
+            eye=self.frame.to_local(self._eye_for(camera)),
+            effects=self.effects(rig),
+            shadow=self._shadow(rig),
         )
-        return np.clip(rgb, 0.0, 1.0)
 
     # -- output --------------------------------------------------------------------------
     def add_to(self, plotter):
@@ -474,6 +512,8 @@ class LightDesigner:
         user's actors stay as they are; returns None. A scene shown in another plotter
         gets the user's actors added there (the same objects).
         """
+        if self.shadows:
+            plotter.enable_shadows()
         if self.scene is None:
             actor = mesh_actor(self.mesh, self.material)
             # the overlay prefix: a scene read from this plotter leaves the design's own mesh out
@@ -570,6 +610,13 @@ class LightDesigner:
             rng=np.random.default_rng(self.seed),
             past_hits=self._past_hits,
         )
+        if effects.shadows:  # VTK's shadow factors at the problem's vertices, per light
+            from .shadow_map import ShadowTerm
+
+            ids = np.concatenate([problem.hit_ids, problem.other_ids])
+            problem.backend_problem.shadows = ShadowTerm(
+                self.shadow_maps(), self.prepared.points[ids], self.frame
+            )
         backend = self._backend(problem.backend_problem.n)
         backend.set_problem(problem.backend_problem)
         evals0 = backend.evaluations
@@ -634,7 +681,12 @@ class LightDesigner:
         )
         if self._backend_obj is None or grown:
             self._backend_size = n_vertices
-            if self.backend == "numpy" or self.appearance is not None or self.fixed_lights:
+            if (
+                self.backend == "numpy"
+                or self.appearance is not None
+                or self.fixed_lights
+                or self.shadows
+            ):
                 from .backends.numpy_backend import NumpyBackend
 
                 self._backend_obj = NumpyBackend()

@@ -122,9 +122,9 @@ def _edges(faces):
 def _orient(points, faces):
     """Consistent winding per component, then outward-facing.
 
-    Orientation is propagated across manifold edges (VTK's consistency traversal); a closed
-    component is flipped when its signed volume is negative, an open one when most of its
-    area faces towards the component's centroid (the heuristic of a viewer looking from outside).
+    Orientation is propagated across manifold edges (VTK's consistency traversal); a
+    component is flipped when its signed volume (about the centroid of all points) is
+    negative. Returns the faces, the number of components and each face's component.
     """
     from scipy import sparse
     from scipy.sparse import csgraph
@@ -159,7 +159,7 @@ def _orient(points, faces):
     faces = faces.copy()
     to_flip = flip[labels]
     faces[to_flip] = faces[to_flip][:, ::-1]
-    return faces, n_comp
+    return faces, n_comp, labels
 
 
 class PreparedMesh:
@@ -251,7 +251,7 @@ class PreparedMesh:
 
     def _setup(self, points, faces, ids, n_input, *, part=None, given_normals=None):
         diagonal = _checked_diagonal(points)
-        faces, self.n_components = _orient(points, faces)
+        faces, self.n_components, components = _orient(points, faces)
         self.points = points
         self.faces = faces
         self.input_point_ids = ids
@@ -263,6 +263,8 @@ class PreparedMesh:
         self.diagonal = diagonal
         self.face_normals, self.face_areas = self._face_normals()
         self.normals = self._point_normals()
+        if given_normals is not None:
+            self._follow_open_parts(given_normals, components)
         for index, normals in enumerate(given_normals or []):
             if normals is None:
                 continue
@@ -276,6 +278,37 @@ class PreparedMesh:
             outward = np.einsum("ij,ij->i", unit, self.normals[rows[ok]]) >= 0
             self.normals[rows[ok]] = np.where(outward[:, None], unit, -unit)
         self.k = self._geometric_score()
+
+    def _follow_open_parts(self, given_normals, components) -> None:
+        """Wind each open component of a part the way its own normals point.
+
+        An open surface has no outside: VTK lights the side its normals face (and flips
+        them for the other side), so its given normals, not a volume sign, say which side
+        is the front.
+        """
+        flipped = False
+        _, edge_of_face = _edges(self.faces)
+        uses = np.bincount(edge_of_face.reshape(-1))
+        open_face = (uses[edge_of_face] == 1).any(axis=1)
+        face_part = self.part[self.faces[:, 0]]
+        for index, normals in enumerate(given_normals):
+            if normals is None:
+                continue
+            rows = np.flatnonzero(self.part == index)
+            given = np.zeros_like(self.points)
+            given[rows] = normals
+            for comp in np.unique(components[face_part == index]):
+                faces = np.flatnonzero((components == comp) & (face_part == index))
+                if not open_face[faces].any():
+                    continue
+                at_corners = given[self.faces[faces]].sum(axis=1)
+                agree = np.einsum("ij,ij->i", at_corners, self.face_normals[faces])
+                if np.sum(self.face_areas[faces] * np.sign(agree)) < 0:
+                    self.faces[faces] = self.faces[faces][:, ::-1]
+                    flipped = True
+        if flipped:
+            self.face_normals, self.face_areas = self._face_normals()
+            self.normals = self._point_normals()
 
     # -- geometry -----------------------------------------------------------------------
     @property

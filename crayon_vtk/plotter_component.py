@@ -266,6 +266,21 @@ class CrayonComponent:
         self._emit("designer")
         return designer
 
+    def set_shadows(self, on: bool) -> None:
+        """Turn VTK's shadows on or off in the plotter and in the design's model."""
+        d = self._require()
+        if self.solving:
+            raise InvalidArgumentError("cannot change shadows while a solve is running")
+        d.shadows = bool(on)
+        if on:
+            self._plotter.enable_shadows()
+        else:
+            self._plotter.disable_shadows()
+        self.message = "shadows on" if on else "shadows off"
+        self._update_status()
+        self._render()
+        self._emit("lights")
+
     def refresh_scene(self) -> None:
         """Read the plotter's actors again after their colours or visibility changed
         (:meth:`LightDesigner.refresh_scene`); the lights stay."""

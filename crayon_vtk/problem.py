@@ -96,8 +96,9 @@ class SolveProblem:
         return len(self.hit_ids)
 
     def score_sphere(self, backend, rig) -> LightSphere:
-        """Bins scored by the hit vertices and, where ``rig`` leaves parts of V_other below
-        their target (a moved key light), by those deficits as implicit bright strokes.
+        """Bins scored by the hit vertices, each by the share of its asked change ``rig``
+        still misses, and, where ``rig`` leaves parts of V_other below their target (a
+        moved key light), by those deficits as implicit bright strokes.
 
         Parameters
         ----------
@@ -116,8 +117,13 @@ class SolveProblem:
             sel = np.sort(self.rng.choice(self.n_hits, size=size, replace=False))
             vis = bin_visibility(pm, self.hit_ids[sel], opts.n_bins)
         ids, signs = self.hit_ids[sel], self.hit_sign[sel]
-        weights = pen_balance(signs)
         c = np.minimum(backend.intensities(LightArrays.from_spotlights(rig, self.frame)), 1.0)
+        # a hit vertex weighs by the share of its asked change that ``rig`` still misses: once
+        # a light met one pen, the sphere is scored by what is left (the other pen)
+        missing = self.hit_sign * (self.backend_problem.targets[: self.n_hits] - c[: self.n_hits])
+        asked = np.abs(self.requested)
+        remaining = np.where(asked > 1e-9, np.clip(missing / np.maximum(asked, 1e-9), 0, 1), 0)
+        weights = pen_balance(signs) * remaining[sel]
         deficit = (self.backend_problem.targets - c)[self.n_hits :]
         low = np.flatnonzero(deficit > DEFICIT_FLOOR)
         if len(low):

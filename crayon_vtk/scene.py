@@ -146,6 +146,29 @@ def read_scene(source, *, material: Material | None = None) -> Scene:
     return Scene(parts, renderer, lights, notes)
 
 
+def has_shadow_pass(renderer) -> bool:
+    """Whether ``renderer`` renders VTK's shadow maps (``plotter.enable_shadows()``)."""
+    from vtkmodules.vtkRenderingOpenGL2 import (
+        vtkCameraPass,
+        vtkSequencePass,
+        vtkShadowMapPass,
+    )
+
+    todo = [renderer.GetPass()]
+    while todo:
+        render_pass = todo.pop()
+        if render_pass is None:
+            continue
+        if isinstance(render_pass, vtkShadowMapPass):
+            return True
+        if isinstance(render_pass, vtkCameraPass):
+            todo.append(render_pass.GetDelegatePass())
+        elif isinstance(render_pass, vtkSequencePass):
+            passes = render_pass.GetPasses()
+            todo += [passes.GetItemAsObject(i) for i in range(passes.GetNumberOfItems())]
+    return False
+
+
 def read_parts(sources) -> list[tuple[str, pv.DataSet]]:
     """(name, dataset) of each part of a scene to open: mesh paths or datasets, a
     MultiBlock or a ``.vtm`` file (one part per non-empty block).

@@ -523,6 +523,8 @@ def add_lights(run: _Solve, start: Candidate, label: str) -> Candidate:
         run.stages.append(StageReport(name, f_before, f, evals, seconds, True, note))
         if success:
             break
+        # score the sphere again by what the rig still misses (the other pen, the rest)
+        sphere = run.problem.score_sphere(run.backend, rig)
     return Candidate(rig, dofs, f, added, success, tuple(path))
 
 

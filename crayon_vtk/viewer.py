@@ -466,6 +466,12 @@ if _QT_ERROR is None:
             lights = self.menuBar().addMenu("&Lights")
             for name in ("rotate", "bright", "dark", "solve", "cancel"):
                 lights.addAction(self.actions[name])
+            shadows = QtGui.QAction("Shadows", self, checkable=True)
+            shadows.setToolTip("VTK's shadow maps, in the picture and in the design's model")
+            shadows.setChecked(bool(self.crayon.designer and self.crayon.designer.shadows))
+            shadows.toggled.connect(self.crayon.set_shadows)
+            lights.addAction(shadows)
+            self.actions["shadows"] = shadows
             show = QtGui.QAction("Show light glyphs", self, checkable=True, checked=True)
             show.toggled.connect(self.crayon.show_lights)
             lights.addAction(show)
@@ -501,6 +507,11 @@ if _QT_ERROR is None:
             if event in ("designer", "lights"):
                 d = c.designer
                 self.lights_panel.show_lights(d.lights, d.dofs)
+                shadows = self.actions.get("shadows")
+                if shadows is not None and shadows.isChecked() != d.shadows:
+                    shadows.blockSignals(True)
+                    shadows.setChecked(d.shadows)
+                    shadows.blockSignals(False)
             if c.message:
                 self.statusBar().showMessage(c.message)
             self._update_enabled()

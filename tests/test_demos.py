@@ -50,6 +50,7 @@ def test_every_demo_is_collected():
         "figure2_swap_cavities.py",
         "progressive_views.py",
         "match_picture.py",
+        "scene_colours.py",
     } <= names
     for script in SCRIPTS:
         text = script.read_text()
