@@ -83,18 +83,23 @@ def _as_vtk_light(light) -> vtkLight:
 
 
 def _world_light(light, camera) -> vtkLight:
-    """``light`` with its transformed geometry valid: camera lights follow ``camera``."""
+    """``light`` with valid transformed geometry: a camera light is placed by ``camera``.
+
+    Without ``camera`` a camera light keeps the transform its renderer last gave it.
+    """
     light = _as_vtk_light(light)
-    if not light.LightTypeIsSceneLight():
-        if camera is None:
+    if light.LightTypeIsSceneLight() or light.LightTypeIsHeadlight():
+        return light  # a headlight casts no shadow: its geometry is never used
+    if camera is None:
+        if light.GetTransformMatrix() is None:
             raise InvalidArgumentError(
-                "a camera light or headlight follows the view: pass camera= to place it"
+                "a camera light follows the view: pass camera= to place it (or render it first)"
             )
-        placed = vtkLight()
-        placed.DeepCopy(light)
-        placed.SetTransformMatrix(camera.GetCameraLightTransformMatrix())
-        return placed
-    return light
+        return light
+    placed = vtkLight()
+    placed.DeepCopy(light)
+    placed.SetTransformMatrix(camera.GetCameraLightTransformMatrix())
+    return placed
 
 
 def light_actor_bounds(light) -> np.ndarray | None:
@@ -416,7 +421,7 @@ class ShadowMaps:
         pts = np.asarray(points, dtype=float).reshape(-1, 3)
         out = np.ones((len(pts), len(lights)))
         vtk_lights = [_world_light(light, camera) for light in lights]
-        cams = self.light_cameras(vtk_lights)
+        cams = self.light_cameras(vtk_lights)  # placed already: their transforms are kept
         for j, (light, cam) in enumerate(zip(vtk_lights, cams)):
             if cam is not None:
                 out[:, j] = self.sample(
