@@ -12,16 +12,18 @@ pixels, the factor of light ``j`` at a surface point ``x`` is::
 with ``a`` the light's shadow attenuation (1 by default). It multiplies that light's diffuse
 and specular terms. The light camera (``vtkShadowMapBakerPass::BuildCameraLight``) sits at the
 light, looks along it with a view angle of twice the cone and a clipping range fitted to the
-box of every prop of the renderer: that box includes the hidden ``vtkLightActor`` pyvista adds
-for each spotlight (a cone one world unit high at the light), so the range, and with it the
-softness of the shadows, depends on the lights and on the scene's units. Directional lights
-get an orthographic camera fitted to that box. Which lights get a map
-(``LightCreatesShadow``): every switched-on light except the headlight and positional lights
-with a cone of 90 degrees or more.
+box of every prop of the renderer, visible or not (:func:`prop_bounds`): that box includes the
+hidden ``vtkLightActor`` pyvista adds for each spotlight (a cone one world unit high at the
+light), so the range, and with it the softness of the shadows, depends on the lights and on
+the scene's units (on a pelvis in metres the shadows are much softer than on the same pelvis
+in millimetres). Directional lights get an orthographic camera fitted to that box. Which
+lights get a map (``LightCreatesShadow``): every switched-on light except the headlight and
+positional lights with a cone of 90 degrees or more.
 
 The maps are rendered here with VTK (an offscreen window, a camera built as the baker builds
-it, the depth buffer read back) and the exponential maths is done in numpy, so the factor at
-any set of points can be sampled without rendering the user's view.
+it, depth and coverage read back) and the exponential maths is done in numpy, so the factor
+at any set of points can be sampled without rendering the user's view. Not modelled: gradient
+or textured backgrounds (the clear value of empty texels), PBR materials, translucent props.
 """
 
 from __future__ import annotations
@@ -114,6 +116,26 @@ def light_actor_bounds(light) -> np.ndarray | None:
     actor = vtkLightActor()
     actor.SetLight(light)
     return np.array(actor.GetBounds(), dtype=float)
+
+
+def prop_bounds(renderer) -> np.ndarray | None:
+    """(6,) union of the bounds of ``renderer``'s props other than light actors, or None.
+
+    The baker fits its light cameras to the bounds of every prop, visible or not (axes and
+    grids included); light actors are left out here because they move with the lights
+    (:meth:`ShadowMaps.scene_bounds` adds them back for a given rig). This is what
+    ``ShadowMaps(..., bounds=)`` takes for a plotter's scene.
+    """
+    props = renderer.GetViewProps()
+    props.InitTraversal()
+    box = None
+    for _ in range(props.GetNumberOfItems()):
+        prop = props.GetNextProp()
+        bounds = prop.GetBounds()
+        if bounds is None or prop.IsA("vtkLightActor"):
+            continue
+        box = np.array(bounds, dtype=float) if box is None else _union(box, np.array(bounds))
+    return box
 
 
 def _union(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -244,8 +266,9 @@ class ShadowMaps:
         Red channel of the renderer's clear colour: the baker clears its float map with it,
         so it is the value of texels that see no surface. None: pyvista's theme background.
     bounds : (6,) float, optional
-        Bounds of every prop of the renderer other than the light actors (the baker fits its
-        light cameras to their union). None: the bounds of ``polydata``.
+        Bounds of the renderer's other props, visible or not, light actors excepted
+        (:func:`prop_bounds` of the plotter's renderer); the box is their union with
+        ``polydata``'s bounds. None: ``polydata`` alone.
     light_actors : bool
         Count the hidden ``vtkLightActor`` pyvista's ``add_light`` adds per spotlight in the
         scene box, as VTK does (False for lights added with plain ``vtkRenderer.AddLight``).
@@ -288,7 +311,9 @@ class ShadowMaps:
         if background is None:
             background = pv.global_theme.background.float_rgb[0]
         self.background = float(background)
-        self.bounds = np.array(polydata.bounds if bounds is None else bounds, dtype=float)
+        self.bounds = np.array(polydata.bounds, dtype=float)
+        if bounds is not None:
+            self.bounds = _union(self.bounds, np.asarray(bounds, dtype=float))
         self.light_actors = bool(light_actors)
         #: number of maps rendered so far (one per shadowing light per :meth:`factors` call)
         self.bakes = 0

@@ -15,7 +15,7 @@ import crayon_vtk as cv
 from crayon_vtk.pixel_probe import read_vertex_pixels
 from crayon_vtk.render import mesh_actor, set_scene_lights
 from crayon_vtk.shading import Effects, Frame, LightArrays, shade
-from crayon_vtk.shadow_map import ShadowMaps, ShadowTerm, creates_shadow
+from crayon_vtk.shadow_map import ShadowMaps, ShadowTerm, creates_shadow, prop_bounds
 
 W = 600
 MATERIAL = cv.Material(ambient=0.1, diffuse=0.7, specular=0.2, specular_power=15)
@@ -66,8 +66,13 @@ def _scene_mesh(load, parts) -> pv.PolyData:
     return scene
 
 
-def compare(scene: pv.PolyData, light_dirs, view) -> dict:
-    """Render ``scene`` with VTK's shadows on and compare the model at the visible vertices."""
+def compare(scene: pv.PolyData, light_dirs, view, *, hidden: pv.PolyData | None = None) -> dict:
+    """Render ``scene`` with VTK's shadows on and compare the model at the visible vertices.
+
+    ``hidden``: a mesh added as an invisible actor; it casts nothing but its bounds count in
+    the baker's scene box (the model gets them from :func:`prop_bounds`). ``naive_p90`` is
+    then the error of a model that leaves them out.
+    """
     d = cv.LightDesigner(scene, material=MATERIAL)
     pm = d.prepared
     c, r = pm.center, pm.diagonal
@@ -87,6 +92,10 @@ def compare(scene: pv.PolyData, light_dirs, view) -> dict:
         p.ren_win.SetMultiSamples(0)
         p.disable_anti_aliasing()
         p.add_actor(mesh_actor(d.mesh, MATERIAL))
+        if hidden is not None:
+            ghost = mesh_actor(hidden, MATERIAL)
+            ghost.SetVisibility(False)
+            p.add_actor(ghost, reset_camera=False)
         set_scene_lights(p, lights)
         p.camera.position = c + 2.5 * r * view
         p.camera.focal_point = c
@@ -96,11 +105,15 @@ def compare(scene: pv.PolyData, light_dirs, view) -> dict:
         eye = np.asarray(p.camera.position)
         vp = read_vertex_pixels(p, pm.points, pm.normals, eye, pm.faces)
         window = p.ren_win.GetClassName()
-        maps = ShadowMaps(d.mesh, background=p.renderer.GetBackground()[0])
+        background = p.renderer.GetBackground()[0]
+        maps = ShadowMaps(d.mesh, background=background, bounds=prop_bounds(p.renderer))
     finally:
         p.close()
     S = maps.factors(lights, pm.points)
     maps.close()
+    naive = ShadowMaps(d.mesh, background=background)
+    S_naive = naive.factors(lights, pm.points) if hidden is not None else S
+    naive.close()
     X, arrays = d.frame.to_local(pm.points), LightArrays.from_spotlights(lights, d.frame)
     effects = Effects.for_scene(lights, MATERIAL)
 
@@ -116,7 +129,7 @@ def compare(scene: pv.PolyData, light_dirs, view) -> dict:
         )
         return np.clip(c, 0.0, 1.0)
 
-    lit, blind, dark = model(S), model(None), model(np.zeros_like(S))
+    lit, blind, dark, lit_naive = model(S), model(None), model(np.zeros_like(S)), model(S_naive)
     # silhouettes (a back-facing incident triangle, two rings around it): pixels mix surfaces
     a, b, e = (pm.points[pm.faces[:, i]] for i in range(3))
     back = np.einsum("ij,ij->i", np.cross(b - a, e - a), eye - a) <= 0
@@ -127,7 +140,7 @@ def compare(scene: pv.PolyData, light_dirs, view) -> dict:
     strong = keep & (blind > STRONG) & (hi - lo <= EDGE_STEP)
     threshold = blind - SHADOWED * (blind - dark)
     vtk_shadowed, model_shadowed = vp.value < threshold, lit < threshold
-    err, blind_err = (np.abs(vp.value - m)[keep] * 255 for m in (lit, blind))
+    err, blind_err, naive_err = (np.abs(vp.value - m)[keep] * 255 for m in (lit, blind, lit_naive))
     return {
         "window": window,
         "visible": int(keep.sum()),
@@ -138,6 +151,7 @@ def compare(scene: pv.PolyData, light_dirs, view) -> dict:
         "median": float(np.median(err)),
         "p90": float(np.percentile(err, 90)),
         "blind_p90": float(np.percentile(blind_err, 90)),
+        "naive_p90": float(np.percentile(naive_err, 90)),
         "in_range": bool(np.all((S >= 0) & (S <= 1))),
     }
 
@@ -159,6 +173,16 @@ def test_model_predicts_vtk_shadowed_pixels(gl_context, real_mesh, name):
     parts, light_dirs, view = SCENES[name]
     stats = compare(_scene_mesh(real_mesh, parts), light_dirs, view)
     assert_matches_vtk(stats, name)
+
+
+@pytest.mark.gl
+def test_hidden_props_count_in_the_scene_box(gl_context, real_mesh):
+    """The baker fits its cameras to every prop's bounds, visible or not: prop_bounds."""
+    parts, light_dirs, view = SCENES["sacrum shadows pelvis"]
+    far_away = pv.Sphere(radius=0.05, center=(0.0, 0.0, 8.0))
+    stats = compare(_scene_mesh(real_mesh, parts), light_dirs, view, hidden=far_away)
+    assert_matches_vtk(stats, "with a hidden actor")
+    assert stats["naive_p90"] > stats["p90"] + 2.0, stats
 
 
 def _kit_model(mesh, lights, camera, shadow, material):
