@@ -364,35 +364,41 @@ class ShadowMaps:
             self._window, self._renderer = window, renderer
         return self._window, self._renderer
 
-    def bake(self, light_camera: LightCamera) -> np.ndarray:
-        """The exponential map of one light camera: (resolution, resolution) float32, row 0
-        at the bottom (texture t = 0), ``exp(c * ldepth)`` of the nearest surface per texel
-        and :attr:`background` where no surface is seen."""
+    def _render(self, light_camera: LightCamera) -> tuple[np.ndarray, np.ndarray]:
+        """Window depth (res, res) float32 and coverage (res, res) bool seen by a light camera."""
         window, renderer = self._context()
         renderer.SetActiveCamera(light_camera.camera)
         window.Render()
         res = self.resolution
         z = vtkFloatArray()
         window.GetZbufferData(0, 0, res - 1, res - 1, z)
-        depth = vtk_to_numpy(z).reshape(res, res).astype(float)
         rgba = vtkUnsignedCharArray()
         window.GetRGBACharPixelData(0, 0, res - 1, res - 1, 0, rgba)
+        self.bakes += 1
         # the colour, not depth < 1, says where a surface won the (GL_LEQUAL) depth test: a
         # surface lying on the far plane is drawn with depth 1
         covered = vtk_to_numpy(rgba).reshape(res, res, 4)[..., 0] > 0
-        self.bakes += 1
-        near, far = light_camera.near, light_camera.far
-        ndc = 2.0 * depth - 1.0
+        return vtk_to_numpy(z).reshape(res, res), covered
+
+    def _texel_values(self, light_camera: LightCamera, depth, covered) -> np.ndarray:
+        """The baker's float32 texel: ``exp(c * ldepth)`` where covered, else the background."""
+        depth = np.asarray(depth, dtype=float)
         if light_camera.parallel:
             ldepth = depth  # the baker writes gl_FragCoord.z for orthographic cameras
         else:
             # eye distance from window depth, inverting the camera's own projection row
             proj = _to_numpy(light_camera.camera.GetProjectionTransformMatrix(1.0, -1.0, 1.0))
-            w = proj[2, 3] / (ndc + proj[2, 2])
-            ldepth = (w - near) / (far - near)
+            w = proj[2, 3] / (2.0 * depth - 1.0 + proj[2, 2])
+            ldepth = (w - light_camera.near) / (light_camera.far - light_camera.near)
         with np.errstate(over="ignore"):
             value = np.exp(self.exponential_constant * ldepth)
         return np.where(covered, value, self.background).astype(np.float32)
+
+    def bake(self, light_camera: LightCamera) -> np.ndarray:
+        """The exponential map of one light camera: (resolution, resolution) float32, row 0
+        at the bottom (texture t = 0), ``exp(c * ldepth)`` of the nearest surface per texel
+        and :attr:`background` where no surface is seen."""
+        return self._texel_values(light_camera, *self._render(light_camera))
 
     # -- sampling ----------------------------------------------------------------------------
     def sample(
@@ -403,20 +409,36 @@ class ShadowMaps:
         Points outside the light's frustum get 1 (VTK gives them ``1 + 7a``, but a spotlight
         casts no light there and a directional camera covers the whole scene box).
         """
+        return self._sample(light_camera, points, attenuation, lambda y, x: shadow_map[y, x])
+
+    def bake_and_sample(self, light_camera: LightCamera, points, *, attenuation: float = 1.0):
+        """``sample(light_camera, bake(light_camera), points)``: (n,) factor, converting only
+        the texels the points read (a few per point instead of the whole map)."""
+        depth, covered = self._render(light_camera)
+        return self._sample(
+            light_camera,
+            points,
+            attenuation,
+            lambda y, x: self._texel_values(light_camera, depth[y, x], covered[y, x]),
+        )
+
+    def _sample(self, light_camera: LightCamera, points, attenuation: float, texels):
+        """Bilinear ESM look-up (GL_LINEAR, clamp to edge); ``texels(rows, cols)`` reads the map."""
         uv, ldepth, inside = light_camera.project(points)
-        res = shadow_map.shape[0]
+        res = self.resolution
         s = np.clip(uv[inside] * res - 0.5, 0.0, res - 1.0)  # texel centres, clamp to edge
-        i0 = np.minimum(np.floor(s).astype(int), res - 2) if res > 1 else np.zeros_like(s, int)
+        i0 = np.minimum(np.floor(s).astype(int), max(res - 2, 0))
         t = s - i0
         i1 = np.minimum(i0 + 1, res - 1)
-        m = shadow_map.astype(float)
-        x0, y0, x1, y1 = i0[:, 0], i0[:, 1], i1[:, 0], i1[:, 1]
+        rows = np.stack([i0[:, 1], i0[:, 1], i1[:, 1], i1[:, 1]])
+        cols = np.stack([i0[:, 0], i1[:, 0], i0[:, 0], i1[:, 0]])
+        m = np.asarray(texels(rows, cols), dtype=float)
         tx, ty = t[:, 0], t[:, 1]
         blurred = (
-            m[y0, x0] * (1 - tx) * (1 - ty)
-            + m[y0, x1] * tx * (1 - ty)
-            + m[y1, x0] * (1 - tx) * ty
-            + m[y1, x1] * tx * ty
+            m[0] * (1 - tx) * (1 - ty)
+            + m[1] * tx * (1 - ty)
+            + m[2] * (1 - tx) * ty
+            + m[3] * tx * ty
         )
         exp_factor = np.minimum(blurred * np.exp(-self.exponential_constant * ldepth[inside]), 1.0)
         out = np.ones(len(uv))
@@ -449,9 +471,7 @@ class ShadowMaps:
         cams = self.light_cameras(vtk_lights)  # placed already: their transforms are kept
         for j, (light, cam) in enumerate(zip(vtk_lights, cams)):
             if cam is not None:
-                out[:, j] = self.sample(
-                    cam, self.bake(cam), pts, attenuation=light.GetShadowAttenuation()
-                )
+                out[:, j] = self.bake_and_sample(cam, pts, attenuation=light.GetShadowAttenuation())
         return out
 
     def close(self) -> None:
@@ -599,8 +619,8 @@ class ShadowTerm:
             cone_deg = light.GetConeAngle()
             col = self._lookup(pos, direction, cone_deg, (cam.near, cam.far))
             if col is None:
-                values = self.maps.sample(
-                    cam, self.maps.bake(cam), self.points, attenuation=self.shadow_attenuation
+                values = self.maps.bake_and_sample(
+                    cam, self.points, attenuation=self.shadow_attenuation
                 )
                 col = _Column(pos, direction.copy(), cone_deg, (cam.near, cam.far), values)
                 self._cache.append(col)

@@ -273,6 +273,10 @@ def test_factors_are_bounded_finite_and_deterministic(gl_context, real_mesh):
     assert first.shape == (mesh.n_points, 3)
     assert np.all(np.isfinite(first)) and first.min() >= 0.0 and first.max() <= 1.0
     assert np.array_equal(first, second)
+    cam = maps.light_cameras(lights)[0]  # the sparse look-up reads the same texels
+    full = maps.sample(cam, maps.bake(cam), mesh.points)
+    assert np.array_equal(maps.bake_and_sample(cam, mesh.points), full)
+    assert np.array_equal(full, first[:, 0])
     assert first.min() < 0.5 and np.mean(first < 0.9) > 0.05  # it shadows something
     # the light's shadow attenuation a: 1 - a + a * factor
     half = lights[0].to_vtk()
@@ -341,7 +345,7 @@ def test_bad_input_raises_named_errors():
 
 
 @pytest.mark.gl
-def test_matches_vtk_under_osmesa_in_a_child_process(real_mesh, tmp_path):
+def test_matches_vtk_under_osmesa_in_a_child_process(gl_context, real_mesh):
     """The same model-vs-pixel comparison with VTK's OSMesa window (software GL)."""
     root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
     path_ = os.pathsep.join(filter(None, [root, os.environ.get("PYTHONPATH")]))
