@@ -144,6 +144,46 @@ def agreement(meshes, seeds: int) -> list[dict]:
     return rows
 
 
+#: (label, ShadowMaps options that leave one of VTK's behaviours out)
+ABLATIONS = [
+    ("the model", {}),
+    ("without pyvista's hidden light actors in the box", {"light_actors": False}),
+    ("empty texels 0 instead of the clear colour (white)", {"background": 0.0}),
+    ("half resolution (512)", {"resolution": 512}),
+    ("exponential constant 8 instead of 11", {"exponential_constant": 8.0}),
+]
+
+
+def ablations() -> list[dict]:
+    """Error of the model with one of VTK's behaviours left out, on the test scenes."""
+    rows = []
+    for label, options in ABLATIONS:
+        for name, (parts, light_dirs, view) in SCENES.items():
+            stats = compare(_scene_mesh(load_mesh, parts), light_dirs, view, **options)
+            rows.append({"variant": label, "scene": name, **stats})
+            print(label, name, stats, flush=True)
+    parts, light_dirs, view = SCENES["sacrum shadows pelvis"]
+    far_away = pv.Sphere(radius=0.05, center=(0.0, 0.0, 8.0))
+    stats = compare(_scene_mesh(load_mesh, parts), light_dirs, view, hidden=far_away)
+    rows.append(
+        {
+            "variant": "an invisible actor 8 m away: with prop_bounds",
+            "scene": "sacrum shadows pelvis",
+            **stats,
+        }
+    )
+    rows.append(
+        {
+            **rows[-1],
+            "variant": "... without it (the mesh's box)",
+            "p90": stats["naive_p90"],
+            "median": float("nan"),
+            "agreement": float("nan"),
+        }
+    )
+    return rows
+
+
 def _with_shadows(maps: ShadowMaps, tolerance: float, terms: list):
     """``build_problem`` that attaches a ShadowTerm on the problem's sample vertices."""
     original = designer_module.build_problem
@@ -227,12 +267,28 @@ def _table(rows, columns, formats) -> list[str]:
     return out
 
 
-def report(bakes, fidelity, agree, solves, args) -> str:
+def report(bakes, fidelity, agree, ablation, solves, args) -> str:
     lines = [
         "# Shadows: VTK's shadow-map factor, modelled (benchmarks/bench_shadows.py)",
         "",
         f"Machine: {platform.processor() or platform.machine()}, Mesa llvmpipe (EGL), "
         f"{args.repeats} repeats, medians. Regenerate: `python -m benchmarks.bench_shadows`.",
+        "",
+        "What VTK 9.7 computes (read from `vtkShadowMapBakerPass.cxx` / `vtkShadowMapPass.cxx`, "
+        "modelled in `crayon_vtk/shadow_map.py`, checked below against its pixels):",
+        "",
+        "- a map per switched-on light except the headlight and positional lights with a cone "
+        ">= 90 degrees (directional lights, pyvista's 4 camera lights included, get one);",
+        "- the map is an R32F colour texture holding `exp(11 * ldepth)` of the nearest surface, "
+        "`ldepth = (w - near) / (far - near)`, cleared to the renderer's background (red "
+        "channel), sampled with GL_LINEAR and no mipmaps: there is no separate blur pass;",
+        "- the light camera's clipping range is fitted to the box of every prop of the "
+        "renderer, visible or not, including the hidden `vtkLightActor` (a cone one world unit "
+        "high) that pyvista's `add_light` adds per spotlight: for a mesh in metres that box is "
+        "many times the mesh, the normalised depths are compressed and the shadows soft;",
+        "- factor `1 - a + a * min(1, map * exp(-11 * ldepth))` on that light's diffuse and "
+        "specular terms (`a`: the light's shadow attenuation); outside the light's frustum VTK "
+        "leaves `1 + 7a` (only where a spotlight casts no light).",
         "",
         "## 1. One bake and one sampling, per mesh and resolution",
         "",
@@ -282,6 +338,17 @@ def report(bakes, fidelity, agree, solves, args) -> str:
     )
     lines += [
         "",
+        "What the agreement rests on: the model with one of VTK's behaviours left out (test "
+        "scenes; errors /255 at the compared vertices).",
+        "",
+    ]
+    lines += _table(
+        ablation,
+        ["variant", "scene", "agreement", "median", "p90"],
+        ["{}", "{}", "{:.3f}", "{:.2f}", "{:.2f}"],
+    )
+    lines += [
+        "",
         "## 3. A solve with the shadow term (numpy backend, `Problem.shadows`)",
         "",
         "`cache t`: a light that moved less than t of the frame scale in position and "
@@ -322,10 +389,11 @@ def main(argv=None) -> None:
     bakes = bake_costs(args.repeats, meshes, resolutions)
     fidelity = resolution_fidelity([256, 512] if not args.quick else [512])
     agree = agreement(AGREEMENT_MESHES[:1] if args.quick else AGREEMENT_MESHES, args.seeds)
+    ablation = ablations() if not args.quick else []
     solves = solve_costs(
         "pelvis_left_vhf.ply", ["dark"] if args.quick else ["dark", "mixed"], 1 if args.quick else 3
     )
-    text = report(bakes, fidelity, agree, solves, args)
+    text = report(bakes, fidelity, agree, ablation, solves, args)
     if not args.quick:
         RESULTS.write_text(text)
     print(text)

@@ -237,8 +237,10 @@ class LightCamera:
             In front of the light and within the map (VTK's test before it samples).
         """
         p = np.asarray(points, dtype=float)
-        h = p @ self.matrix[:3, :3].T + self.matrix[:3, 3]
-        w = p @ self.matrix[3, :3] + self.matrix[3, 3]
+        m = self.matrix
+        # elementwise, not BLAS: its threads contend with llvmpipe's right after a render
+        h = p[:, :1] * m[:3, 0] + p[:, 1:2] * m[:3, 1] + p[:, 2:] * m[:3, 2] + m[:3, 3]
+        w = p[:, 0] * m[3, 0] + p[:, 1] * m[3, 1] + p[:, 2] * m[3, 2] + m[3, 3]
         with np.errstate(divide="ignore", invalid="ignore"):
             uv = h[:, :2] / w[:, None]
         inside = (w > 0.0) & np.all((uv >= 0.0) & (uv <= 1.0), axis=1)

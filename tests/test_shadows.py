@@ -66,12 +66,14 @@ def _scene_mesh(load, parts) -> pv.PolyData:
     return scene
 
 
-def compare(scene: pv.PolyData, light_dirs, view, *, hidden: pv.PolyData | None = None) -> dict:
+def compare(
+    scene: pv.PolyData, light_dirs, view, *, hidden: pv.PolyData | None = None, **options
+) -> dict:
     """Render ``scene`` with VTK's shadows on and compare the model at the visible vertices.
 
     ``hidden``: a mesh added as an invisible actor; it casts nothing but its bounds count in
     the baker's scene box (the model gets them from :func:`prop_bounds`). ``naive_p90`` is
-    then the error of a model that leaves them out.
+    then the error of a model that leaves them out. ``options`` go to :class:`ShadowMaps`.
     """
     d = cv.LightDesigner(scene, material=MATERIAL)
     pm = d.prepared
@@ -106,7 +108,8 @@ def compare(scene: pv.PolyData, light_dirs, view, *, hidden: pv.PolyData | None 
         vp = read_vertex_pixels(p, pm.points, pm.normals, eye, pm.faces)
         window = p.ren_win.GetClassName()
         background = p.renderer.GetBackground()[0]
-        maps = ShadowMaps(d.mesh, background=background, bounds=prop_bounds(p.renderer))
+        options = {"background": background, "bounds": prop_bounds(p.renderer), **options}
+        maps = ShadowMaps(d.mesh, **options)
     finally:
         p.close()
     S = maps.factors(lights, pm.points)
