@@ -145,6 +145,9 @@ class LightDesigner:
             raise InvalidArgumentError(f"shadows must be None, True or False, got {shadows!r}")
         self._shadows = shadows
         self._shadow_maps = None
+        #: How far a light moves (in diagonals, degrees) before a solve bakes its shadow map
+        #: again (:class:`~crayon_vtk.shadow_map.ShadowTerm`): benchmarks/results/shadows.md
+        self.shadow_tolerances = dict(position_tolerance=0.02, angle_tolerance_deg=2.0)
         if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)):
             raise InvalidArgumentError(f"seed must be an integer, got {seed!r}")
         self.material = Material.coerce(material)
@@ -247,8 +250,9 @@ class LightDesigner:
         scene_camera = self.camera() if self._stroke_camera is None else None
         return eye_of(scene_camera) if scene_camera is not None else self.eye
 
-    def _surface(self, camera=None):
-        """The Material, or the Appearance with the fixed lights' light for ``camera``."""
+    def _surface(self, camera=None, shadow=None):
+        """The Material, or the Appearance with the fixed lights' light for ``camera``
+        (``shadow``: their (n, k) shadow factors, from :meth:`_shadows_of`)."""
         if self.appearance is None and not self.fixed_lights:
             return self.material
         surface = self.appearance
@@ -259,9 +263,7 @@ class LightDesigner:
         camera = self.camera() if camera is None else camera
         if hasattr(camera, "camera") and hasattr(camera.camera, "GetPosition"):
             camera = camera.camera
-        placed = [f.in_world(camera) for f in self.fixed_lights]
-        world = [f.as_spotlight(self.frame.scale) for f in placed]
-        shadow = self._shadow([f.to_vtk() for f in placed])
+        world = [f.in_world(camera).as_spotlight(self.frame.scale) for f in self.fixed_lights]
         eye = self._eye_for(camera)
         unlit = surface.with_emission(np.zeros((surface.n, 3)))
         pm = self.prepared
@@ -295,19 +297,42 @@ class LightDesigner:
         self._shadows = value
 
     def shadow_maps(self):
-        """The :class:`~crayon_vtk.shadow_map.ShadowMaps` of this surface (built once)."""
+        """The :class:`~crayon_vtk.shadow_map.ShadowMaps` of this surface (built once; for a
+        plotter's scene, fitted to its props as VTK's baker is)."""
         if self._shadow_maps is None:
-            from .shadow_map import ShadowMaps
+            from .shadow_map import ShadowMaps, prop_bounds
 
-            self._shadow_maps = ShadowMaps(self.mesh)
+            renderer = self.scene.renderer if self.scene is not None else None
+            if renderer is None:
+                self._shadow_maps = ShadowMaps(self.mesh)
+            else:  # the baker clears empty texels with the renderer's background
+                self._shadow_maps = ShadowMaps(
+                    self.mesh,
+                    bounds=prop_bounds(renderer),
+                    background=renderer.GetBackground()[0],
+                )
         return self._shadow_maps
 
-    def _shadow(self, lights, points=None):
-        """(n, m) shadow factors of world ``lights`` (Spotlight/vtkLight), or None."""
-        if not self.shadows or not lights:
-            return None
-        points = self.prepared.points if points is None else points
-        return self.shadow_maps().factors(list(lights), points)
+    def _placed_fixed(self, camera):
+        """The fixed lights as world ``vtkLight``s for ``camera`` (what the baker sees)."""
+        camera = self.camera() if camera is None else camera
+        if hasattr(camera, "camera") and hasattr(camera.camera, "GetPosition"):
+            camera = camera.camera
+        return [f.in_world(camera).to_vtk() for f in self.fixed_lights]
+
+    def _shadows_of(self, rig, camera):
+        """Shadow factors (n, k) of the fixed lights and (n, m) of ``rig``, or (None, None)
+        when the model has no shadows. One scene: every light's map is fitted to the box
+        that all the lights' actors enlarge, as VTK's baker fits it."""
+        if not self.shadows:
+            return None, None
+        fixed = self._placed_fixed(camera)
+        lights = fixed + list(rig)
+        if not lights:
+            return None, None
+        factors = self.shadow_maps().factors(lights, self.prepared.points)
+        k = len(fixed)
+        return (factors[:, :k] if k else None), (factors[:, k:] if rig else None)
 
     # -- state ---------------------------------------------------------------------------
     @property
@@ -487,7 +512,8 @@ class LightDesigner:
     def _model(self, lights, camera, *, rgb: bool) -> np.ndarray:
         rig = self._lights if lights is None else coerce_lights(lights)
         pm = self.prepared
-        surface = self._surface(camera)
+        fixed_shadow, rig_shadow = self._shadows_of(rig, camera)
+        surface = self._surface(camera, fixed_shadow)
         if rgb and isinstance(surface, Material):
             surface = Appearance.uniform(surface, pm.n_points)
         model = shade_rgb if rgb else shade
@@ -498,7 +524,7 @@ class LightDesigner:
             surface,
             eye=self.frame.to_local(self._eye_for(camera)),
             effects=self.effects(rig),
-            shadow=self._shadow(rig),
+            shadow=rig_shadow,
         )
 
     # -- output --------------------------------------------------------------------------
@@ -597,7 +623,7 @@ class LightDesigner:
         effects = self.effects()
         if opts.max_new_lights > 0 and not effects.cone:
             effects = replace(effects, cone=True)
-        surface = self._surface()
+        surface = self._surface(None, self._shadows_of(self._lights, None)[0])
         problem = build_problem(
             self.prepared,
             self.frame,
@@ -615,7 +641,11 @@ class LightDesigner:
 
             ids = np.concatenate([problem.hit_ids, problem.other_ids])
             problem.backend_problem.shadows = ShadowTerm(
-                self.shadow_maps(), self.prepared.points[ids], self.frame
+                self.shadow_maps(),
+                self.prepared.points[ids],
+                self.frame,
+                scene_lights=self._placed_fixed(None),
+                **self.shadow_tolerances,
             )
         backend = self._backend(problem.backend_problem.n)
         backend.set_problem(problem.backend_problem)

@@ -1,0 +1,178 @@
+"""Shadows in the design: the model follows the scene's shadow pass, the solve sees them,
+and a scene without shadows pays nothing for them."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import pyvista as pv
+
+import crayon_vtk as cv
+from crayon_vtk.pixel_probe import read_vertex_pixels
+from crayon_vtk.scene import has_shadow_pass
+from crayon_vtk.spotlight import luminance
+
+from .conftest import mesh_path
+
+W = 600
+KEY = np.array([0.967, -0.045, -0.252])  # grazing, from the side the sacrum stands on
+VIEW = np.array([0.759, -0.592, -0.27])
+
+
+def sacrum_beside_pelvis(*, shadows: bool = True):
+    """Two actors, the sacrum moved beside the pelvis so that it shadows it under a grazing
+    soft spot; VTK's shadow pass on."""
+    p = pv.Plotter(off_screen=True, window_size=(W, W))
+    p.ren_win.SetMultiSamples(0)
+    p.disable_anti_aliasing()
+    kw = dict(ambient=0.1, diffuse=0.8, smooth_shading=True)
+    p.add_mesh(pv.read(mesh_path("pelvis_left_vhf.ply")), color="white", **kw)
+    sacrum = p.add_mesh(pv.read(mesh_path("sacrum_vhf.ply")), color="wheat", **kw)
+    sacrum.position = (0.13, 0.0, 0.0)
+    box = np.array(p.bounds).reshape(3, 2)
+    centre, size = box.mean(axis=1), float(np.linalg.norm(box[:, 1] - box[:, 0]))
+    key = KEY / np.linalg.norm(KEY)
+    p.remove_all_lights()
+    spot = cv.Spotlight.soft(
+        position=centre + 0.9 * size * key, focal_point=centre, cone_angle=50.0, intensity=0.9
+    )
+    p.add_light(spot.to_vtk())
+    view = VIEW / np.linalg.norm(VIEW)
+    p.camera.position = centre + 2.5 * size * view
+    p.camera.focal_point = centre
+    p.camera.up = np.cross(view, [0.0, 0.0, 1.0])
+    p.reset_camera()
+    if shadows:
+        p.enable_shadows()
+    p.render()
+    return p
+
+
+def _pixels(p, d):
+    pm = d.prepared
+    return read_vertex_pixels(
+        p, pm.points, pm.normals, np.asarray(p.camera.position), pm.faces, depth_tolerance=1e-3
+    )
+
+
+@pytest.fixture(scope="module")
+def shadowed_scene():
+    p = sacrum_beside_pelvis()
+    d = cv.LightDesigner(p)
+    pixels = _pixels(p, d)
+    aware = d.intensities()
+    d.shadows = False
+    blind = d.intensities()
+    d.shadows = None
+    yield p, d, pixels, aware, blind
+    p.close()
+
+
+def test_designer_follows_the_scene_s_shadow_pass(shadowed_scene):
+    p, d, *_ = shadowed_scene
+    assert has_shadow_pass(p.renderer)
+    assert d.shadows and d.effects().shadows
+    d.shadows = False
+    assert not d.effects().shadows
+    d.shadows = None
+    assert d.shadows
+    with pytest.raises(cv.InvalidArgumentError, match="shadows"):
+        d.shadows = "yes"
+
+
+def test_model_with_shadows_matches_vtk_on_a_two_part_scene(shadowed_scene):
+    _, d, pixels, aware, blind = shadowed_scene
+    seen = pixels.interior
+    part = d.prepared.part
+    assert all(np.count_nonzero(seen & (part == k)) > 500 for k in (0, 1))
+    vtk = luminance(pixels.rgb)
+    error = np.abs(np.clip(aware, 0, 1) - vtk)[seen] * 255
+    assert np.median(error) <= 2.0 and np.percentile(error, 90) <= 8.0
+    # the sacrum shadows the pelvis: without the maps the model is far off there
+    shadowed = seen & (part == 0) & (aware < 0.6 * blind) & (blind > 0.4)
+    assert shadowed.sum() > 50
+    blind_error = np.abs(np.clip(blind, 0, 1) - vtk)[shadowed] * 255
+    assert np.median(blind_error) > 50.0
+    assert np.median(np.abs(np.clip(aware, 0, 1) - vtk)[shadowed] * 255) <= 4.0
+
+
+def test_stroke_in_a_cast_shadow_is_met_on_vtk_s_shadowed_pixels(shadowed_scene):
+    _, d0, pixels, aware, blind = shadowed_scene
+    pm = d0.prepared
+    shadowed = np.flatnonzero(
+        pixels.interior & (pm.part == 0) & (aware < 0.6 * blind) & (blind > 0.4)
+    )
+    centre = np.median(pm.points[shadowed], axis=0)
+    ids = shadowed[np.argsort(np.linalg.norm(pm.points[shadowed] - centre, axis=1))][:120]
+    before = luminance(pixels.rgb)
+    p = sacrum_beside_pelvis()
+    try:
+        d = cv.LightDesigner(p)
+        d.set_dofs(0, position=False, direction=False, cone=False, intensity=False)  # keep it
+        d.paint(ids, pen="bright")
+        res = d.solve()
+        assert res.accepted and res.effects.shadows
+        assert res.backend == "numpy"
+        term = d._backend_obj.problem.shadows
+        assert term.bakes >= 1 and term.reuses >= 1  # the maps followed the lights, cached
+        d.add_to(p)
+        after = _pixels(p, d)
+        ok = ids[after.interior[ids]]
+        moved = luminance(after.rgb)[ok] - before[ok]
+        assert len(ok) >= 60
+        assert np.mean(moved >= 0.05) >= 0.9
+        # the model predicted those pixels
+        model = np.clip(d.intensities(), 0, 1)
+        assert np.median(np.abs(model[ok] - luminance(after.rgb)[ok])) * 255 <= 4.0
+    finally:
+        p.close()
+
+
+def test_a_scene_without_shadows_bakes_no_map_and_casts_no_ray(monkeypatch):
+    import crayon_vtk.visibility as visibility
+
+    def no_rays(*args, **kwargs):
+        raise AssertionError("a shadowless solve cast rays")
+
+    monkeypatch.setattr(visibility, "bin_visibility", no_rays)
+    p = sacrum_beside_pelvis(shadows=False)
+    try:
+        d = cv.LightDesigner(p)
+        assert not d.shadows
+        d.paint(np.flatnonzero(d.prepared.part == 0)[:80], pen="bright")
+        res = d.solve()
+        assert res.accepted and not res.effects.shadows
+        assert d._shadow_maps is None
+        assert d._backend_obj.problem.shadows is None
+    finally:
+        p.close()
+
+
+def test_shadows_true_turns_the_plotter_s_shadows_on():
+    d = cv.LightDesigner(pv.Sphere(), shadows=True)
+    assert d.shadows and d.effects().shadows
+    p = pv.Plotter(off_screen=True)
+    try:
+        d.add_to(p)
+        assert has_shadow_pass(p.renderer)
+    finally:
+        p.close()
+    with pytest.raises(cv.InvalidArgumentError, match="shadows"):
+        cv.LightDesigner(pv.Sphere(), shadows="auto")
+    with pytest.raises(cv.InvalidArgumentError, match="gpu"):
+        cv.LightDesigner(pv.Sphere(), shadows=True, backend="gpu")
+
+
+def test_plotter_crayon_toggles_shadows():
+    p = pv.Plotter(off_screen=True, window_size=(300, 300))
+    try:
+        d = p.crayon.enable(pv.Sphere(theta_resolution=30, phi_resolution=30))
+        assert not d.shadows and not has_shadow_pass(p.renderer)
+        p.crayon.set_shadows(True)
+        assert d.shadows and has_shadow_pass(p.renderer)
+        lit = d.intensities()
+        p.crayon.set_shadows(False)
+        assert not d.shadows and not has_shadow_pass(p.renderer)
+        assert lit.shape == (d.mesh.n_points,)
+    finally:
+        p.close()
