@@ -579,6 +579,7 @@ class ShadowTerm:
         self.bakes = 0
         self.reuses = 0
         self._cache: list[_Column] = []
+        self._held: dict | None = None
 
     def world_lights(self, lights: LightArrays) -> list[vtkLight]:
         """The rig as positional ``vtkLight``s in world coordinates (geometry only)."""
@@ -607,8 +608,30 @@ class ShadowTerm:
                 return col
         return None
 
+    def hold(self) -> None:
+        """Keep each light's column as it is next baked, however the light then moves, until
+        :meth:`release` (the solver holds them through one optimisation: a rebake mid-way
+        makes f jump, and the optimiser then spends evaluations on the jump)."""
+        self._held = {}
+
+    def release(self) -> None:
+        """Bake again as lights move beyond the tolerances (the default)."""
+        self._held = None
+
     def factors(self, lights: LightArrays) -> np.ndarray:
         """(n, m) float in [0, 1]: the factor of each light of ``lights`` at the points."""
+        held = self._held
+        if held is not None and all(j in held for j in range(lights.m)):
+            self.reuses += lights.m
+            return np.column_stack([held[j] for j in range(lights.m)]).reshape(-1, lights.m)
+        out = self._factors(lights)
+        if held is not None:
+            for j in range(lights.m):
+                held.setdefault(j, out[:, j].copy())
+            out = np.column_stack([held[j] for j in range(lights.m)]).reshape(-1, lights.m)
+        return out
+
+    def _factors(self, lights: LightArrays) -> np.ndarray:
         placed = self.world_lights(lights)
         out = np.ones((len(self.points), lights.m))
         box = self.maps.scene_bounds(placed + self.scene_lights)

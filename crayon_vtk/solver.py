@@ -423,9 +423,20 @@ class _Solve:
         t, e0 = time.perf_counter(), self.backend.evaluations
         obj = self.objective(rig, kinds, max_intensity)
         tick = self.progress.tick if self.progress.callback is not None else None
-        x, f = minimize_stage(obj, self.options, tick)
+        shadows = getattr(getattr(self.backend, "problem", None), "shadows", None)
+        held = shadows is not None and hasattr(shadows, "hold")
+        if held:  # each light keeps the shadow map it starts with: f stays smooth to the optimiser
+            shadows.hold()
+        try:
+            x, f = minimize_stage(obj, self.options, tick)
+        finally:
+            if held:
+                shadows.release()
+        lights = obj.params.spotlights(x)
+        if held:  # the verdict on maps baked where the lights ended
+            f = self.f(lights)
         seconds = time.perf_counter() - t
-        return obj.params.spotlights(x), f, self.backend.evaluations - e0, seconds
+        return lights, f, self.backend.evaluations - e0, seconds
 
 
 def enabled_kinds(user_dofs, stage_kinds):

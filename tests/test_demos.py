@@ -51,6 +51,7 @@ def test_every_demo_is_collected():
         "progressive_views.py",
         "match_picture.py",
         "scene_colours.py",
+        "shadows_on_off.py",
     } <= names
     for script in SCRIPTS:
         text = script.read_text()
