@@ -562,7 +562,7 @@ class LightDesigner:
         index = self.scene.parts.index(part)
         return self.mesh.extract_points(
             np.flatnonzero(self.prepared.part == index), adjacent_cells=False
-        ).extract_surface()
+        ).extract_surface(algorithm="dataset_surface")
 
     def save(self, path):
         """Write the lights (and material) to a JSON file that :func:`load_lights` reads."""

@@ -53,7 +53,9 @@ def _triangles(data: pv.DataSet) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     if not np.all(np.isfinite(points)):
         bad = int(np.count_nonzero(~np.isfinite(points).all(axis=1)))
         raise InvalidMeshError(f"mesh has {bad} points with NaN or Inf coordinates")
-    surf = data if isinstance(data, pv.PolyData) else data.extract_surface()
+    surf = (
+        data if isinstance(data, pv.PolyData) else data.extract_surface(algorithm="dataset_surface")
+    )
     if surf.n_cells == 0 or surf.GetNumberOfPolys() + surf.GetNumberOfStrips() == 0:
         raise InvalidMeshError("mesh has no polygons (only points or lines): nothing to light")
     surf = surf.triangulate()

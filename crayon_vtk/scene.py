@@ -252,7 +252,9 @@ def _blocks(multiblock) -> list:
 
 def _surface(data) -> pv.PolyData:
     data = pv.wrap(data)
-    surf = data if isinstance(data, pv.PolyData) else data.extract_surface()
+    surf = (
+        data if isinstance(data, pv.PolyData) else data.extract_surface(algorithm="dataset_surface")
+    )
     return surf
 
 

@@ -142,7 +142,7 @@ def patch(part: int, *, bright: bool, radius: float) -> np.ndarray:
 
 
 # the dimmest region of the first actor brighter, the brightest of the second darker
-bright, dark = patch(0, bright=False, radius=0.06), patch(1, bright=True, radius=0.15)
+bright, dark = patch(0, bright=False, radius=0.12), patch(1, bright=True, radius=0.12)
 d.paint(bright, pen="bright")
 d.paint(dark, pen="dark")
 marks = p.add_points(

@@ -118,7 +118,9 @@ middle = np.median(pm.points[shadowed], axis=0)
 stroke = shadowed[np.argsort(np.linalg.norm(pm.points[shadowed] - middle, axis=1))][:300]
 before = luminance(read_vertex_pixels(p, pm.points, depth_tolerance=1e-3).rgb[stroke])
 # the stroke's triangles in orange, drawn just in front of the plate
-patch = d.mesh.extract_points(stroke, adjacent_cells=False).extract_surface()
+patch = d.mesh.extract_points(stroke, adjacent_cells=False).extract_surface(
+    algorithm="dataset_surface"
+)
 marks = p.add_mesh(patch, color="darkorange", ambient=1.0, diffuse=0.0)
 marks.mapper.SetResolveCoincidentTopologyToPolygonOffset()
 marks.mapper.SetRelativeCoincidentTopologyPolygonOffsetParameters(-2.0, -2.0)
