@@ -318,7 +318,9 @@ def report(bakes, fidelity, agree, ablation, solves, args) -> str:
         "(no factor step > 0.2 within two rings). `vtk_shadowed`: share of them that VTK "
         "darkens by more than 15% of their lights' light. `agreement`: the model's "
         "shadowed/lit call equals VTK's; `blind`: the same for a shadow-blind model. Errors in "
-        "grey levels (/255) at all compared vertices.",
+        "grey levels (/255) at all compared vertices, read at 600 x 600 px: on the finest "
+        "mesh (skull, hard shadows at its millimetre scale) part of the error is the probe's "
+        "(skull seed 0 at 1200 x 1200: median 0.50, p90 5.13, measured 2026-12-15).",
         "",
     ]
     lines += _table(
