@@ -43,6 +43,12 @@ SCENES = {
         [(0.967, -0.045, -0.252)],
         (0.759, -0.592, -0.27),
     ),
+    # in millimetres the light actors no longer dominate the scene box: harder shadows
+    "sacrum shadows pelvis, mm": (
+        [("pelvis_left_vhf.ply", (0, 0, 0), 1000.0), ("sacrum_vhf.ply", (130, 0, 0), 1000.0)],
+        [(0.967, -0.045, -0.252)],
+        (0.759, -0.592, -0.27),
+    ),
 }
 
 
@@ -59,7 +65,12 @@ def _rings(values, edges, rings=2):
 
 
 def _scene_mesh(load, parts) -> pv.PolyData:
-    meshes = [load(name).translate(offset) for name, offset in parts]
+    """The parts merged: ``(name, offset)`` or ``(name, offset, scale)``, scaled first."""
+    meshes = []
+    for name, offset, *scale in parts:
+        mesh = load(name)
+        mesh.points *= scale[0] if scale else 1.0
+        meshes.append(mesh.translate(offset))
     scene = meshes[0]
     for other in meshes[1:]:
         scene = scene.merge(other)
