@@ -26,7 +26,7 @@ STRONG = 0.5
 #: a shadow edge: some factor within two rings differs by more than this
 EDGE_STEP = 0.2
 
-# (name, parts as (mesh, offset), light directions from the centre, view direction)
+# name: (parts as (mesh, offset[, scale]), light directions from the centre, view direction)
 SCENES = {
     "pelvis, one spot": (
         [("pelvis_left_vhf.ply", (0, 0, 0))],
