@@ -399,53 +399,33 @@ class _Solve:
     options: SolveOptions
     progress: _Progress
     stages: list = field(default_factory=list)
-    #: float64 backend on the same problem when ``backend`` is single precision: it takes
-    #: every decision and ends every optimisation (see :func:`staged_solve`)
-    reference: object = None
 
-    @property
-    def exact(self):
-        """The backend decisions are taken on: the float64 reference if any."""
-        return self.backend if self.reference is None else self.reference
-
-    def objective(self, rig, kinds, max_intensity=None, backend=None) -> Objective:
-        params = RigParameters(rig, self.frame, kinds, max_intensity)
-        return Objective(self.backend if backend is None else backend, params)
+    def objective(self, rig, kinds, max_intensity=None) -> Objective:
+        return Objective(self.backend, RigParameters(rig, self.frame, kinds, max_intensity))
 
     def f(self, rig) -> float:
         """Exact f of a fixed rig."""
-        return self.objective(rig, [set()] * len(rig), backend=self.exact)(np.zeros(0))
+        return self.objective(rig, [set()] * len(rig))(np.zeros(0))
 
     def retain_error(self, rig) -> float:
         """Mean ``|c - t|`` over V_other."""
-        obj = self.objective(rig, [set()] * len(rig), backend=self.exact)
-        return float(obj.terms(np.zeros(0))[1] / PAPER_WEIGHTS.retain)
+        terms = self.objective(rig, [set()] * len(rig)).terms(np.zeros(0))
+        return float(terms[1] / PAPER_WEIGHTS.retain)
 
     def judge(self, rig, f: float) -> tuple[dict, bool]:
         """The stopping test: f below T_f, every pen's strokes met, the rest kept."""
-        report, ok = self.problem.compliance(self.exact, rig)
+        report, ok = self.problem.compliance(self.backend, rig)
         opts = self.options
         return report, f < opts.threshold and ok and self.retain_error(rig) <= opts.retain_tolerance
 
-    def evaluations(self) -> int:
-        return self.backend.evaluations + (self.reference.evaluations if self.reference else 0)
-
     def minimize(self, rig, kinds, max_intensity=None):
-        """Optimise ``kinds`` of ``rig``; returns (rig, f, evaluations, seconds).
-
-        With a reference backend the optimisation continues on it from where the fast
-        backend stopped, and f is the reference's.
-        """
-        t, e0 = time.perf_counter(), self.evaluations()
-        tick = self.progress.tick if self.progress.callback is not None else None
+        """Optimise ``kinds`` of ``rig``; returns (rig, f, evaluations, seconds)."""
+        t, e0 = time.perf_counter(), self.backend.evaluations
         obj = self.objective(rig, kinds, max_intensity)
+        tick = self.progress.tick if self.progress.callback is not None else None
         x, f = minimize_stage(obj, self.options, tick)
-        rig = obj.params.spotlights(x)
-        if self.reference is not None:
-            obj = self.objective(rig, kinds, max_intensity, backend=self.reference)
-            x, f = minimize_stage(obj, self.options, tick)
-            rig = obj.params.spotlights(x)
-        return rig, f, self.evaluations() - e0, time.perf_counter() - t
+        seconds = time.perf_counter() - t
+        return obj.params.spotlights(x), f, self.backend.evaluations - e0, seconds
 
 
 def enabled_kinds(user_dofs, stage_kinds):
@@ -497,7 +477,7 @@ def add_lights(run: _Solve, start: Candidate, label: str) -> Candidate:
     (docs/mutation.md)."""
     opts = run.options
     run.progress(f"scoring the sphere of lights ({label})", 0.2)
-    sphere = run.problem.score_sphere(run.exact, start.lights)
+    sphere = run.problem.score_sphere(run.backend, start.lights)
     rig, dofs, f = list(start.lights), list(start.dofs), start.f
     added = attempts = deleted_in_a_row = 0
     success, path = False, list(start.path)
@@ -592,14 +572,6 @@ def staged_solve(
     of the model kept, then f); switched-off lights are pruned; with ``max_lights`` the rig
     is merged down (paper 5.3).
 
-    A backend with ``single_precision`` (the GPU pass) runs each optimisation; a float64
-    :class:`~crayon_vtk.backends.numpy_backend.NumpyBackend` on the same problem continues
-    it from where L-BFGS-B stopped and takes every decision (f of each stage, accepting a
-    light, pruning, the stopping test, the sphere's scores). Float32 rounding otherwise
-    moves where L-BFGS-B stops and which side of ``min_gain`` a light falls: measured on
-    the harness, GPU solves then ended up to 2.9% above numpy's f. The reference's
-    evaluations are added to ``backend.evaluations``.
-
     Parameters
     ----------
     lights : list of Spotlight
@@ -616,13 +588,7 @@ def staged_solve(
     -------
     StagedResult
     """
-    reference = None
-    if getattr(backend, "single_precision", False):
-        from .backends.numpy_backend import NumpyBackend
-
-        reference = NumpyBackend()
-        reference.set_problem(problem.backend_problem)
-    run = _Solve(backend, frame, problem, options, _Progress(progress), reference=reference)
+    run = _Solve(backend, frame, problem, options, _Progress(progress))
     start = Candidate(list(lights), [dict(d) for d in user_dofs], run.f(list(lights)))
     run.progress("start", 0.0)
     moved = None
@@ -679,8 +645,6 @@ def staged_solve(
     elif not success:
         warnings.append(f"threshold not reached: f = {best.f:.4f} (T_f = {options.threshold})")
     run.progress("done", 1.0)
-    if reference is not None:  # the caller counts the solve's evaluations on its backend
-        backend.evaluations += reference.evaluations
     return StagedResult(
         lights=best.lights,
         dofs=best.dofs,

@@ -12,7 +12,6 @@ import pyvista as pv
 import crayon_vtk as cv
 from crayon_vtk.backends.numpy_backend import NumpyBackend
 from crayon_vtk.problem import build_problem
-from crayon_vtk.shading import LightArrays
 from crayon_vtk.solver import Candidate, StagedResult, merge_lights, staged_solve
 
 
@@ -177,70 +176,3 @@ def test_compliance_report_names_every_stroke_and_pen():
     assert set(res.compliance) == {"stroke 0 (bright)", "stroke 1 (dark)", "bright", "dark"}
     assert all(0.0 <= v <= 1.0 for v in res.compliance.values())
     assert res.compliance["bright"] >= cv.SolveOptions().compliance_floor
-
-
-class _SinglePrecision(NumpyBackend):
-    """numpy with float32-rounded light inputs and a 1e-6 bias on f: what the GPU pass gives
-    the solver, told apart from the float64 reference by the bias."""
-
-    single_precision = True
-    BIAS = 1e-6
-
-    def __init__(self):
-        super().__init__()
-        self.own_calls = 0
-
-    def _shade(self, lights, softness, weights=None):
-        def r32(a):
-            return np.asarray(a, dtype=np.float32).astype(float)
-
-        rounded = dataclasses.replace(
-            lights, position=r32(lights.position), direction=r32(lights.direction)
-        )
-        return super()._shade(rounded, softness, weights)
-
-    def data_terms(self, lights, softness=0.0):
-        self.own_calls += 1
-        return super().data_terms(lights, softness) + [self.BIAS, 0.0]
-
-    def data_terms_and_grad(self, lights, softness, abs_eps):
-        self.own_calls += 1
-        sums, grad = super().data_terms_and_grad(lights, softness, abs_eps)
-        return sums + [self.BIAS, 0.0], grad
-
-
-def test_a_single_precision_backend_takes_its_decisions_in_float64():
-    d = _back_stroke_designer()
-    ref_solve = d.solve()  # numpy throughout
-    d = _back_stroke_designer()
-    opts = cv.SolveOptions()
-    problem = build_problem(
-        d.prepared,
-        d.frame,
-        strokes=d.pending_strokes,
-        current=d.intensities(),
-        material=d.material,
-        eye=d.eye,
-        effects=d.effects(),
-        options=opts,
-        rng=np.random.default_rng(d.seed),
-    )
-    fast = _SinglePrecision()
-    fast.set_problem(problem.backend_problem)
-    out = staged_solve(
-        d.lights, [d.dofs(0)], frame=d.frame, backend=fast, problem=problem, options=opts
-    )
-    exact = NumpyBackend()
-    exact.set_problem(problem.backend_problem)
-    arrays = LightArrays.from_spotlights(out.lights, d.frame)
-    f64 = float(exact.data_terms(arrays).sum())
-    # f, the history and the stage reports are the float64 backend's (no bias in them)
-    assert out.f == pytest.approx(f64, abs=1e-12)
-    assert out.history[-1] == pytest.approx(f64, abs=1e-12)
-    kept = [s for s in out.stages if "add light" in s.name and s.accepted]
-    assert kept and kept[-1].f_after == pytest.approx(f64, abs=1e-12)
-    # both backends optimised, and the caller's count holds the reference's evaluations
-    assert 0 < fast.own_calls < fast.evaluations
-    # the float32-input solve lands where the numpy one does
-    assert out.f <= 1.02 * ref_solve.objective
-    assert len(out.lights) == len(ref_solve.lights)

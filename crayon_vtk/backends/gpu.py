@@ -354,9 +354,6 @@ class GpuBackend(ObjectiveBackend):
 
     name = "gpu"
     has_gradient = True
-    #: float32 evaluations: the staged solve takes its decisions on a float64 numpy backend
-    #: and ends every optimisation there (:func:`crayon_vtk.solver.staged_solve`)
-    single_precision = True
 
     def __init__(self, render_window=None):
         super().__init__()
