@@ -1,11 +1,15 @@
 """Seconds per objective evaluation, GPU shader pass vs numpy, and full solves per backend.
 
 Run: ``python -m benchmarks.bench_backends [--repeats N] [--sizes ...] [--no-solve]
-[--seeds N] [--terrain-repeats N]``. Writes ``benchmarks/results/backends.md`` and prints
-it. Everything is measured in one run on the same machine, the two backends alternately:
-synthetic vertices on a sphere (Fibonacci lattice), 6 spotlights with specular and cones
-(VTK's default lights have no attenuation), 20% hit vertices; then full solves, the
-accuracy harness's scenarios on both backends, and ``n_other=40000`` on the 304k terrain.
+[--seeds N] [--first-seeds S ...] [--perturbations K] [--terrain-repeats N]``. Writes
+``benchmarks/results/backends.md`` and prints it. Everything is measured in one run on the
+same machine, the two backends alternately: synthetic vertices on a sphere (Fibonacci
+lattice), 6 spotlights with specular and cones (VTK's default lights have no attenuation),
+20% hit vertices; then full solves, ``n_other=40000`` on the 304k terrain, and the accuracy
+harness's scenarios (seeds 0-2, on which the defaults were chosen, and held-out 3-5) on
+both backends with two controls: numpy on float32-rounded light inputs, and K numpy solves
+on inputs perturbed by 1e-7 (:class:`PerturbedNumpy`), the solver's own spread against
+which the GPU's difference is judged.
 """
 
 from __future__ import annotations
@@ -217,6 +221,11 @@ HARNESS_MESHES = [
 ]
 TERRAIN = "mount_st_helens_dem.ply"
 TERRAIN_N_OTHER = 40000
+#: Relative size of the perturbation controls (float32 rounding is 6e-8).
+PERTURBATION = 1e-7
+#: GPU solves may end this much above numpy's f, with mean |dc| below DC_TOLERANCE (issue 15).
+F_TOLERANCE = 0.02
+DC_TOLERANCE = 0.02
 
 
 class Float32InputNumpy(NumpyBackend):
@@ -238,11 +247,48 @@ class Float32InputNumpy(NumpyBackend):
         return super()._shade(rounded, softness, weights)
 
 
+class PerturbedNumpy(NumpyBackend):
+    """numpy in float64 on light inputs multiplied by fixed factors ``1 + u``, ``|u| <= rel``.
+
+    A control of how robust the solver is: perturbation ``k`` draws its own factors (per
+    light slot, seeded), so each is a deterministic function of the rig, as float32
+    rounding is. A solve this moves by more than the GPU's tolerance is chaotic at 1e-7.
+    """
+
+    def __init__(self, k: int, rel: float = PERTURBATION):
+        super().__init__()
+        rng = np.random.default_rng(1000 + k)
+        self.factors = [1.0 + rel * rng.uniform(-1.0, 1.0, shape) for shape in ((64, 3),) * 2]
+        self.factors.append(1.0 + rel * rng.uniform(-1.0, 1.0, 64))
+
+    def _shade(self, lights, softness, weights=None):
+        import dataclasses
+
+        m = lights.m
+        fp, fd, fi = (f[:m] for f in self.factors)
+        moved = dataclasses.replace(
+            lights,
+            position=lights.position * fp,
+            direction=lights.direction * fd,
+            intensity=lights.intensity * fi,
+        )
+        return super()._shade(moved, softness, weights)
+
+
 def solve_case(case, backend: str, **options) -> dict:
-    """Solve one harness case; f, seconds, evaluations and the clamped lighting after."""
-    if backend == "numpy-f32in":
+    """Solve one harness case; f, seconds, evaluations and the clamped lighting after.
+
+    ``backend``: ``"numpy"``, ``"gpu"``, ``"numpy-f32in"`` (:class:`Float32InputNumpy`) or
+    ``"perturbed-K"`` (:class:`PerturbedNumpy` number K).
+    """
+    if backend == "numpy-f32in" or backend.startswith("perturbed-"):
         d = case.designer("numpy")
-        d._backend_obj, d._backend_size = Float32InputNumpy(), 10**12  # the control backend
+        control = (
+            Float32InputNumpy()
+            if backend == "numpy-f32in"
+            else PerturbedNumpy(int(backend.split("-")[1]))
+        )
+        d._backend_obj, d._backend_size = control, 10**12  # the control backend
     else:
         d = case.designer(backend)
     try:
@@ -253,30 +299,42 @@ def solve_case(case, backend: str, **options) -> dict:
     return {"f": res.objective, "seconds": res.seconds, "evals": res.evaluations, "c": c}
 
 
-def harness_rows(seeds: int, **options) -> list[dict]:
-    """Every harness case (HARNESS_MESHES x seeds) on numpy, the GPU and the control."""
+def harness_rows(seeds: int, first_seed: int = 0, perturbations: int = 0, **options) -> list:
+    """Every harness case (HARNESS_MESHES x seeds from ``first_seed``) on numpy, the GPU,
+    the float32-input control and ``perturbations`` :class:`PerturbedNumpy` controls."""
     from . import harness
 
+    controls = ["numpy-f32in"] + [f"perturbed-{k}" for k in range(1, perturbations + 1)]
     rows = []
     for mesh in HARNESS_MESHES:
-        for case in harness.cases(mesh, range(seeds)):
-            r = {b: solve_case(case, b, **options) for b in ("numpy", "gpu", "numpy-f32in")}
+        for case in harness.cases(mesh, range(first_seed, first_seed + seeds)):
+            r = {b: solve_case(case, b, **options) for b in ["numpy", "gpu"] + controls}
             ref = r["numpy"]
             row = {"case": case.scenario.label, "numpy": ref}
-            for b in ("gpu", "numpy-f32in"):
+            for b in ["gpu"] + controls:
                 row[b] = dict(
                     r[b],
                     rel=r[b]["f"] / ref["f"] - 1.0,
                     dc=float(np.mean(np.abs(r[b]["c"] - ref["c"]))),
                 )
+            row["perturbed"] = [row.pop(b) for b in controls[1:]]
             rows.append(row)
             print(
                 f"{row['case']}: numpy f={ref['f']:.5f} {ref['seconds']:.2f}s; gpu "
                 f"{row['gpu']['rel']:+.1%} dc {row['gpu']['dc']:.3f} "
-                f"{row['gpu']['seconds']:.2f}s; f32-input numpy {row['numpy-f32in']['rel']:+.1%}",
+                f"{row['gpu']['seconds']:.2f}s; f32-input numpy {row['numpy-f32in']['rel']:+.1%}"
+                + "".join(
+                    f"; perturbed {p['rel']:+.1%} dc {p['dc']:.3f}" for p in row["perturbed"]
+                ),
                 flush=True,
             )
     return rows
+
+
+def fails(r: dict) -> bool:
+    """Whether a solve misses issue 15's bar against numpy's: f above by more than
+    F_TOLERANCE, or mean |dc| at DC_TOLERANCE or more."""
+    return r["rel"] > F_TOLERANCE or r["dc"] >= DC_TOLERANCE
 
 
 def terrain_runs(repeats: int) -> list[dict]:
@@ -347,26 +405,38 @@ def _sweep_table(sweep) -> list[str]:
 
 
 def _harness_table(rows) -> list[str]:
+    k = len(rows[0]["perturbed"]) if rows else 0
     lines = [
         "| scenario | numpy f | numpy s | GPU f | GPU s | GPU f vs numpy | GPU mean abs dc | "
-        "f32-input numpy f vs numpy | its mean abs dc |",
-        "|---|---:|---:|---:|---:|---:|---:|---:|---:|",
+        "f32-input numpy f vs numpy | its mean abs dc"
+        + (f" | {k} perturbed numpy: f vs numpy | their mean abs dc | failing" if k else "")
+        + " |",
+        "|---|---:|---:|---:|---:|---:|---:|---:|---:|" + ("---|---|---:|" if k else ""),
     ]
     for r in rows:
         g, c = r["gpu"], r["numpy-f32in"]
-        lines.append(
+        line = (
             f"| {r['case']} | {r['numpy']['f']:.5f} | {r['numpy']['seconds']:.2f} | "
             f"{g['f']:.5f} | {g['seconds']:.2f} | {g['rel']:+.1%} | {g['dc']:.3f} | "
             f"{c['rel']:+.1%} | {c['dc']:.3f} |"
         )
+        if k:
+            p = r["perturbed"]
+            rel = " ".join(f"{x['rel']:+.1%}" for x in p)
+            dc = " ".join(f"{x['dc']:.3f}" for x in p)
+            line += f" {rel} | {dc} | {sum(map(fails, p))}/{k} |"
+        lines.append(line)
     return lines
 
 
 def _summary(rows, key) -> str:
-    rel = [r[key]["rel"] for r in rows]
-    dc = [r[key]["dc"] for r in rows]
-    within = sum(x <= 0.02 for x in rel)
-    same = sum(x < 0.02 for x in dc)
+    runs = (
+        [p for r in rows for p in r["perturbed"]] if key == "perturbed" else [r[key] for r in rows]
+    )
+    rel = [r["rel"] for r in runs]
+    dc = [r["dc"] for r in runs]
+    within = sum(x <= F_TOLERANCE for x in rel)
+    same = sum(x < DC_TOLERANCE for x in dc)
     return (
         f"f vs numpy median {statistics.median(rel):+.1%}, worst {max(rel):+.1%}, best "
         f"{min(rel):+.1%}; within +2%: {within}/{len(rel)}; mean abs dc median "
@@ -462,6 +532,15 @@ def report(rows, small_rows, solves, sweep, device, harness=(), terrain=(), auto
             f"- GPU: {_summary(h_rows, 'gpu')}",
             f"- float32-input numpy control: {_summary(h_rows, 'numpy-f32in')}",
         ]
+        if h_rows and h_rows[0]["perturbed"]:
+            lines += [
+                f"- {PERTURBATION:g}-perturbed numpy controls: {_summary(h_rows, 'perturbed')}",
+                f"- failing (f more than {F_TOLERANCE:.0%} above numpy's or mean abs dc >= "
+                f"{DC_TOLERANCE}): GPU {sum(fails(r['gpu']) for r in h_rows)}/{len(h_rows)}, "
+                f"float32-input {sum(fails(r['numpy-f32in']) for r in h_rows)}/{len(h_rows)}, "
+                f"perturbed {sum(fails(p) for r in h_rows for p in r['perturbed'])}/"
+                f"{sum(len(r['perturbed']) for r in h_rows)}",
+            ]
     lines += [
         "",
         "## Crossovers and `auto`",
@@ -502,10 +581,23 @@ def main(argv=None) -> int:
     ap.add_argument("--seeds", type=int, default=3, help="harness seeds per mesh (0: skip)")
     ap.add_argument("--terrain-repeats", type=int, default=3, help="0: skip the terrain")
     ap.add_argument(
+        "--first-seeds",
+        type=int,
+        nargs="*",
+        default=[0, 3],
+        help="one harness table per first seed (0: the scenarios tuned on; 3: held out)",
+    )
+    ap.add_argument(
+        "--perturbations",
+        type=int,
+        default=3,
+        help=f"PerturbedNumpy controls per harness case ({PERTURBATION:g} relative)",
+    )
+    ap.add_argument(
         "--harness-tol",
         type=float,
         nargs="*",
-        default=[1e-7],
+        default=[],
         help="also solve the harness scenarios with these SolveOptions.tol values",
     )
     args = ap.parse_args(argv)
@@ -551,7 +643,10 @@ def main(argv=None) -> int:
         if args.terrain_repeats:
             terrain = terrain_runs(args.terrain_repeats)
         if args.seeds:
-            harness = [("default SolveOptions", harness_rows(args.seeds))]
+            for first in args.first_seeds:
+                title = f"default SolveOptions, seeds {first}-{first + args.seeds - 1}"
+                rows_ = harness_rows(args.seeds, first, args.perturbations)
+                harness.append((title, rows_))
             for tol in args.harness_tol:
                 print(f"harness with tol={tol:g}", flush=True)
                 harness.append((f"tol={tol:g}", harness_rows(args.seeds, tol=tol)))
