@@ -565,8 +565,9 @@ class LightDesigner:
         ).extract_surface(algorithm="dataset_surface")
 
     def save(self, path):
-        """Write the lights (and material) to a JSON file that :func:`load_lights` reads."""
-        return save_lights(path, self._lights, self.material)
+        """Write the lights (and material) to a JSON file that :func:`load_lights` reads;
+        a scene's fixed lights go with them (:func:`crayon_vtk.light_file.load_fixed_lights`)."""
+        return save_lights(path, self._lights, self.material, fixed_lights=self.fixed_lights)
 
     # -- solve (paper 4) ------------------------------------------------------------------
     def solve(self, progress=None, **options) -> SolveResult:

@@ -37,7 +37,7 @@ def lights_to_json(lights, material=None, extra: dict | None = None) -> str:
     return json.dumps(doc, indent=2, allow_nan=False)
 
 
-def save_lights(path, lights, material=None) -> Path:
+def save_lights(path, lights, material=None, *, fixed_lights=()) -> Path:
     """Write ``lights`` to ``path`` atomically (a temporary file renamed into place).
 
     Examples
@@ -50,7 +50,8 @@ def save_lights(path, lights, material=None) -> Path:
     (0.0, 0.0, 3.0)
     """
     path = Path(path)
-    text = lights_to_json(lights, material)
+    extra = {"fixed_lights": [f.to_dict() for f in fixed_lights]} if fixed_lights else None
+    text = lights_to_json(lights, material, extra)
     tmp = path.with_name(path.name + ".tmp")
     tmp.write_text(text)
     os.replace(tmp, path)
@@ -111,6 +112,51 @@ def load_lights(path) -> list[Spotlight]:
     LightFileError
         Missing, unreadable, oversized, malformed, wrong-version or out-of-range files.
     """
+    return parse_lights(_read_text(path), str(path))
+
+
+def load_fixed_lights(path) -> list:
+    """The fixed lights of a scene's design (``FixedLight``: the plotter's camera lights,
+    headlight and directional lights, fixed in the scene by a solve) saved beside its
+    spotlights by ``LightDesigner.save``; ``[]`` for a file without them.
+
+    Examples
+    --------
+    >>> import os, tempfile
+    >>> import pyvista as pv, crayon_vtk as cv
+    >>> from crayon_vtk.light_file import load_fixed_lights
+    >>> p = pv.Plotter(off_screen=True)
+    >>> _ = p.add_mesh(pv.Sphere(), smooth_shading=True)
+    >>> d = cv.LightDesigner(p)
+    >>> path = d.save(os.path.join(tempfile.mkdtemp(), "rig.json"))
+    >>> [f.kind for f in load_fixed_lights(path)]
+    ['headlight', 'camera', 'camera', 'camera', 'camera']
+    >>> p.close()
+    """
+    from .scene_lights import KINDS, FixedLight
+
+    text = _read_text(path)
+    parse_lights(text, str(path))  # the same checks as load_lights
+    entries = json.loads(text).get("fixed_lights", [])
+    if not isinstance(entries, list) or len(entries) > MAX_LIGHTS:
+        raise LightFileError(f"{path}: 'fixed_lights' must be a list of at most {MAX_LIGHTS}")
+    out = []
+    for i, entry in enumerate(entries):
+        try:
+            light = FixedLight(
+                **{k: tuple(v) if isinstance(v, list) else v for k, v in entry.items()}
+            )
+            numbers = [*light.position, *light.focal_point, light.intensity, *light.color]
+            ok = light.kind in KINDS and all(math.isfinite(float(v)) for v in numbers)
+        except (TypeError, ValueError):
+            ok = False
+        if not ok:
+            raise LightFileError(f"{path}: fixed light {i} is malformed: {entry!r}")
+        out.append(light)
+    return out
+
+
+def _read_text(path) -> str:
     path = Path(path)
     try:
         size = path.stat().st_size
@@ -122,4 +168,4 @@ def load_lights(path) -> list[Spotlight]:
         text = path.read_text(encoding="utf-8")
     except (OSError, UnicodeDecodeError) as exc:
         raise LightFileError(f"{path}: cannot read ({exc})") from None
-    return parse_lights(text, str(path))
+    return text

@@ -122,6 +122,20 @@ class FixedLight:
             color=self.color,
         )
 
+    def to_dict(self) -> dict:
+        """JSON-ready fields (what :func:`crayon_vtk.light_file.load_fixed_lights` reads)."""
+        return {
+            "kind": self.kind,
+            "position": list(self.position),
+            "focal_point": list(self.focal_point),
+            "positional": self.positional,
+            "intensity": self.intensity,
+            "color": list(self.color),
+            "cone_angle": self.cone_angle,
+            "exponent": self.exponent,
+            "attenuation": list(self.attenuation),
+        }
+
     def to_vtk(self):
         """A ``pv.Light`` of this kind with these parameters."""
         import pyvista as pv

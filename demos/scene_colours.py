@@ -18,8 +18,10 @@ With no ``--meshes`` it runs on the embedded frog skeleton, a pedestal and a mar
 """
 
 # %%
-# The scene, built the usual pyvista way
-# --------------------------------------
+# The scene, built the usual pyvista way, designed and solved
+# -----------------------------------------------------------
+# One cell: the gallery's scraper closes the plotters a cell leaves open, and this plotter
+# is the user's scene from start to end.
 import argparse
 import os
 from pathlib import Path
@@ -103,9 +105,7 @@ p.camera.zoom(1.2)
 p.render()
 before = np.asarray(p.screenshot(return_img=True))[:, :, :3].copy()
 
-# %%
 # The designer reads the scene
-# ----------------------------
 # One part per actor, in world coordinates, with its colours; the light kit is the rig.
 d = cv.LightDesigner(p)
 print(
@@ -113,9 +113,7 @@ print(
     f"{len(d.fixed_lights)} fixed lights ({', '.join(f.kind for f in d.fixed_lights)})"
 )
 
-# %%
 # A bright stroke on the first actor, a dark one on the second
-# ------------------------------------------------------------
 pm = d.prepared
 seen = read_vertex_pixels(
     p, pm.points, pm.normals, np.asarray(p.camera.position), pm.faces, depth_tolerance=1e-3
@@ -158,9 +156,7 @@ p.render()
 strokes = np.asarray(p.screenshot(return_img=True))[:, :, :3].copy()
 p.remove_actor(marks)
 
-# %%
 # Solve, and look at VTK's own pixels
-# -----------------------------------
 res = d.solve()
 d.add_to(p)  # only the lights change
 p.render()

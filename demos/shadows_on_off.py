@@ -18,8 +18,9 @@ Run headless::
 """
 
 # %%
-# A skeleton on a plate under one grazing spotlight
-# -------------------------------------------------
+# A skeleton on a plate under one grazing spotlight, and a stroke in its shadow
+# -----------------------------------------------------------------------------
+# One cell: the gallery's scraper closes the plotters a cell leaves open.
 import argparse
 import os
 from pathlib import Path
@@ -30,6 +31,7 @@ from _common import save_sheet
 
 import crayon_vtk as cv
 from crayon_vtk.pixel_probe import read_vertex_pixels
+from crayon_vtk.raycast import first_hits
 from crayon_vtk.spotlight import luminance
 
 ap = argparse.ArgumentParser(description=(__doc__ or "").strip().split("\n")[0])
@@ -101,21 +103,18 @@ d = cv.LightDesigner(p)  # follows the scene: shadows on
 pm = d.prepared
 print(f"{d.mesh.n_points} vertices in {len(d.part_names)} parts; shadows: {d.shadows}")
 
-# %%
-# A bright stroke inside the cast shadow
-# --------------------------------------
-# Where the shadow-blind model says "lit" and the shadow-aware one "dark": the plate in the
-# skeleton's shadow.
+# A bright stroke inside the cast shadow.
+# On the plate right under the skeleton's body: every ray from there straight up hits a bone,
+# so light reaches it only through the gaps between them.
 seen = read_vertex_pixels(
     p, pm.points, pm.normals, np.asarray(p.camera.position), pm.faces, depth_tolerance=1e-3
 ).visible
-aware = d.intensities()
-d.shadows = False
-blind = d.intensities()
-d.shadows = None
-shadowed = np.flatnonzero(seen & (pm.part == 1) & (blind > 0.35) & (aware < 0.6 * blind))
-middle = np.median(pm.points[shadowed], axis=0)
-stroke = shadowed[np.argsort(np.linalg.norm(pm.points[shadowed] - middle, axis=1))][:300]
+plate_seen = np.flatnonzero(seen & (pm.part == 1))
+up = np.array([0.0, 0.0, pm.diagonal])
+cells, _ = first_hits(pm.locator, pm.points[plate_seen] + 1e-4 * up, pm.points[plate_seen] + up)
+under = plate_seen[cells >= 0]
+middle = np.median(pm.points[under], axis=0)
+stroke = under[np.argsort(np.linalg.norm(pm.points[under] - middle, axis=1))][:150]
 before = luminance(read_vertex_pixels(p, pm.points, depth_tolerance=1e-3).rgb[stroke])
 # the stroke's triangles in orange, drawn just in front of the plate
 patch = d.mesh.extract_points(stroke, adjacent_cells=False).extract_surface(

@@ -216,6 +216,20 @@ def test_camera_lights_fixed_in_the_scene_after_a_solve(solved_scene):
     assert [f.in_world(other) for f in d.fixed_lights] == d.fixed_lights
 
 
+def test_save_keeps_the_fixed_lights(solved_scene, tmp_path):
+    from crayon_vtk.light_file import load_fixed_lights
+
+    d = solved_scene["designer"]
+    path = d.save(tmp_path / "rig.json")
+    assert cv.load_lights(path) == d.lights
+    assert load_fixed_lights(path) == d.fixed_lights
+    (tmp_path / "bad.json").write_text(
+        path.read_text().replace('"kind": "scene"', '"kind": "moon"', 1)
+    )
+    with pytest.raises(cv.LightFileError, match="fixed light 0"):
+        load_fixed_lights(tmp_path / "bad.json")
+
+
 def test_light_kit_is_the_starting_rig():
     p = _plotter()
     p.add_mesh(_read("sacrum_vhf.ply"), color="white", smooth_shading=True)

@@ -176,3 +176,83 @@ def test_plotter_crayon_toggles_shadows():
         assert lit.shape == (d.mesh.n_points,)
     finally:
         p.close()
+
+
+def skeleton_on_a_plate():
+    """The embedded frog skeleton (a CT surface) on a plate under a grazing soft spot, VTK's
+    shadows on: the ribs and legs cast a lattice of shadows on the plate."""
+    from crayon_vtk.data import frog_skeleton
+
+    model = frog_skeleton(target_faces=20_000)
+    lo, hi = np.asarray(model.bounds).reshape(3, 2).T
+    extent = hi - lo
+    plate = pv.Plane(
+        center=(*(lo[:2] + extent[:2] / 2), lo[2] - 0.01 * extent.max()),
+        i_size=1.8 * extent[0],
+        j_size=1.8 * extent[1],
+        i_resolution=150,
+        j_resolution=150,
+    ).triangulate()
+
+    def build():
+        p = pv.Plotter(off_screen=True, window_size=(480, 480))
+        p.ren_win.SetMultiSamples(0)
+        p.disable_anti_aliasing()
+        p.add_mesh(model, color="ivory", ambient=0.1, diffuse=0.8, smooth_shading=True)
+        p.add_mesh(plate, color="white", ambient=0.15, diffuse=0.8, smooth_shading=True)
+        p.remove_all_lights()
+        grazing = np.array([1.0, 0.3, 0.75]) / np.linalg.norm([1.0, 0.3, 0.75])
+        key = cv.Spotlight.soft(
+            position=(lo + hi) / 2 + 1.2 * np.linalg.norm(extent) * grazing,
+            focal_point=(lo + hi) / 2,
+            cone_angle=50.0,
+            intensity=1.0,
+        )
+        p.add_light(key.to_vtk())
+        p.camera_position = "iso"
+        p.camera.azimuth = 200
+        p.reset_camera()
+        p.camera.zoom(1.3)
+        p.enable_shadows()
+        p.render()
+        return p
+
+    return build
+
+
+def test_shadow_aware_beats_shadow_blind_under_the_skeleton():
+    from crayon_vtk.raycast import first_hits
+
+    build = skeleton_on_a_plate()
+    p = build()
+    d = cv.LightDesigner(p)
+    pm = d.prepared
+    seen = _pixels(p, d).visible
+    plate = np.flatnonzero(seen & (pm.part == 1))
+    up = np.array([0.0, 0.0, pm.diagonal])
+    cells, _ = first_hits(pm.locator, pm.points[plate] + 1e-4 * up, pm.points[plate] + up)
+    under = plate[cells >= 0]  # a bone above every one of them
+    middle = np.median(pm.points[under], axis=0)
+    stroke = under[np.argsort(np.linalg.norm(pm.points[under] - middle, axis=1))][:150]
+    before = luminance(read_vertex_pixels(p, pm.points, depth_tolerance=1e-3).rgb)
+    p.close()
+    met, claimed = {}, {}
+    for kind, shadows in (("aware", None), ("blind", False)):
+        q = build()
+        try:
+            dd = cv.LightDesigner(q, shadows=shadows)
+            dd.paint(stroke, pen="bright")
+            res = dd.solve()
+            assert res.accepted and res.effects.shadows == (shadows is None)
+            dd.add_to(q)
+            q.render()
+            after = luminance(read_vertex_pixels(q, pm.points, depth_tolerance=1e-3).rgb)
+        finally:
+            q.close()
+        met[kind] = float(np.mean(after[stroke] - before[stroke] >= 0.05))
+        claimed[kind] = res.compliance["bright"]
+    assert met["aware"] >= 0.9
+    assert met["aware"] >= met["blind"] + 0.05
+    # the aware model knew what VTK would show; the blind one claimed what VTK did not show
+    assert abs(claimed["aware"] - met["aware"]) <= 0.05
+    assert claimed["blind"] - met["blind"] >= 0.1
