@@ -30,28 +30,16 @@ TOLERANCES = [(0.02, 2.0), (0.05, 5.0), (0.1, 10.0)]
 OUT = Path(__file__).parent / "results" / "shadow_solve.md"
 
 
-def _plate_under(mesh):
-    lo, hi = np.asarray(mesh.bounds).reshape(3, 2).T
-    extent = hi - lo
-    return pv.Plane(
-        center=(lo[0] + extent[0] / 2, lo[1] + extent[1] / 2, lo[2] - 0.01 * extent.max()),
-        i_size=1.8 * extent[0],
-        j_size=1.8 * extent[1],
-        i_resolution=150,
-        j_resolution=150,
-    ).triangulate()
-
-
 def scenes():
     """name -> function(plotter) adding the actors; every scene gets one grazing spot."""
-    from crayon_vtk.data import frog_skeleton
+    from crayon_vtk.data import frog_skeleton, plate_under
 
     skeleton = frog_skeleton(target_faces=20_000)
     pelvis = load_mesh("pelvis_left_vhf.ply")
     sacrum = load_mesh("sacrum_vhf.ply")
 
     def on_plate(model):
-        plate = _plate_under(model)
+        plate = plate_under(model)
 
         def add(p):
             p.add_mesh(model, color="ivory", ambient=0.1, diffuse=0.8, smooth_shading=True)

@@ -36,3 +36,26 @@ def frog_skeleton(target_faces: int = 40_000) -> pv.PolyData:
     if surface.n_cells > target_faces:
         surface = surface.decimate(1.0 - target_faces / surface.n_cells)
     return surface.clean()
+
+
+def plate_under(mesh, *, size: float = 1.8, resolution: int = 150) -> pv.PolyData:
+    """A flat triangulated plate just under ``mesh`` (its bounding box's floor), ``size``
+    times its footprint: a ground for shadows to fall on in demos and benchmarks.
+
+    Examples
+    --------
+    >>> import pyvista as pv
+    >>> from crayon_vtk.data import plate_under
+    >>> plate = plate_under(pv.Sphere(), resolution=10)
+    >>> plate.n_cells, round(plate.bounds[4], 3)
+    (200, -0.51)
+    """
+    lo, hi = np.asarray(mesh.bounds, dtype=float).reshape(3, 2).T
+    extent = hi - lo
+    return pv.Plane(
+        center=(lo[0] + extent[0] / 2, lo[1] + extent[1] / 2, lo[2] - 0.01 * extent.max()),
+        i_size=size * extent[0],
+        j_size=size * extent[1],
+        i_resolution=resolution,
+        j_resolution=resolution,
+    ).triangulate()

@@ -45,19 +45,13 @@ out.mkdir(parents=True, exist_ok=True)
 if args.meshes:
     first, second, third = (pv.read(path) for path in args.meshes)
 else:
-    from crayon_vtk.data import frog_skeleton
+    from crayon_vtk.data import frog_skeleton, plate_under
 
     first = frog_skeleton(target_faces=20_000)
     lo, hi = np.asarray(first.bounds).reshape(3, 2).T
     extent = hi - lo
     # a ground plate under the skeleton and a ball beside it
-    second = pv.Plane(
-        center=(lo[0] + extent[0] / 2, lo[1] + extent[1] / 2, lo[2] - 0.02 * extent.max()),
-        i_size=1.6 * extent[0],
-        j_size=1.6 * extent[1],
-        i_resolution=120,
-        j_resolution=120,
-    ).triangulate()
+    second = plate_under(first, size=1.6, resolution=120)
     third = pv.Sphere(
         radius=0.12 * extent.max(),
         center=(0.0, 0.0, lo[2] + 0.1 * extent.max()),

@@ -30,6 +30,7 @@ import pyvista as pv
 from _common import save_sheet
 
 import crayon_vtk as cv
+from crayon_vtk.data import plate_under
 from crayon_vtk.pixel_probe import read_vertex_pixels
 from crayon_vtk.raycast import first_hits
 from crayon_vtk.spotlight import luminance
@@ -50,13 +51,7 @@ else:
     model = frog_skeleton(target_faces=20_000)
 lo, hi = np.asarray(model.bounds).reshape(3, 2).T
 extent = hi - lo
-plate = pv.Plane(
-    center=(lo[0] + extent[0] / 2, lo[1] + extent[1] / 2, lo[2] - 0.01 * extent.max()),
-    i_size=1.8 * extent[0],
-    j_size=1.8 * extent[1],
-    i_resolution=150,
-    j_resolution=150,
-).triangulate()
+plate = plate_under(model)
 centre = (lo + hi) / 2
 size = args.size
 

@@ -181,18 +181,12 @@ def test_plotter_crayon_toggles_shadows():
 def skeleton_on_a_plate():
     """The embedded frog skeleton (a CT surface) on a plate under a grazing soft spot, VTK's
     shadows on: the ribs and legs cast a lattice of shadows on the plate."""
-    from crayon_vtk.data import frog_skeleton
+    from crayon_vtk.data import frog_skeleton, plate_under
 
     model = frog_skeleton(target_faces=20_000)
     lo, hi = np.asarray(model.bounds).reshape(3, 2).T
     extent = hi - lo
-    plate = pv.Plane(
-        center=(*(lo[:2] + extent[:2] / 2), lo[2] - 0.01 * extent.max()),
-        i_size=1.8 * extent[0],
-        j_size=1.8 * extent[1],
-        i_resolution=150,
-        j_resolution=150,
-    ).triangulate()
+    plate = plate_under(model)
 
     def build():
         p = pv.Plotter(off_screen=True, window_size=(480, 480))
