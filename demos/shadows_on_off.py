@@ -14,7 +14,9 @@ Run headless::
 
     PYVISTA_OFF_SCREEN=true python demos/shadows_on_off.py
 
-``--mesh PATH`` lays another mesh on the plate (e.g. ``../shared/meshes/pelvis_left_vhf.ply``).
+``--mesh PATH`` lays another mesh on the plate; under the skull
+(``../shared/meshes/skull_ct_headsq_iso1150.ply``) the shadow-blind solve meets 0.11 of the
+stroke and the shadow-aware one 1.00.
 """
 
 # %%

@@ -178,12 +178,11 @@ def test_plotter_crayon_toggles_shadows():
         p.close()
 
 
-def skeleton_on_a_plate():
-    """The embedded frog skeleton (a CT surface) on a plate under a grazing soft spot, VTK's
-    shadows on: the ribs and legs cast a lattice of shadows on the plate."""
-    from crayon_vtk.data import frog_skeleton, plate_under
+def on_a_plate(model):
+    """``model`` on a plate under a grazing soft spot, VTK's shadows on: it casts its
+    shadow on the plate (a lattice of them under the frog's ribs and legs)."""
+    from crayon_vtk.data import plate_under
 
-    model = frog_skeleton(target_faces=20_000)
     lo, hi = np.asarray(model.bounds).reshape(3, 2).T
     extent = hi - lo
     plate = plate_under(model)
@@ -214,10 +213,23 @@ def skeleton_on_a_plate():
     return build
 
 
-def test_shadow_aware_beats_shadow_blind_under_the_skeleton():
+def _frog():
+    from crayon_vtk.data import frog_skeleton
+
+    return frog_skeleton(target_faces=20_000)
+
+
+@pytest.mark.parametrize(
+    "model",
+    [_frog, lambda: pv.read(mesh_path("skull_ct_headsq_iso1150.ply"))],
+    ids=["frog skeleton", "skull"],
+)
+def test_shadow_aware_beats_shadow_blind_under_the_model(model):
+    """A bright stroke on the plate right under the model, where a bone is above every
+    vertex: light reaches it only from the sides or through gaps."""
     from crayon_vtk.raycast import first_hits
 
-    build = skeleton_on_a_plate()
+    build = on_a_plate(model())
     p = build()
     d = cv.LightDesigner(p)
     pm = d.prepared
