@@ -699,3 +699,49 @@ def test_soft_subtractive_lights_and_exposure_agree_with_numpy(gpu, softness):
     off = dataclasses.replace(problem, exposure_gain=None)
     ref.set_problem(off)
     assert not np.allclose(ref.data_terms(lights, softness), want)
+
+
+class _FixedShadows:
+    """``Problem.shadows`` with given factors: the pass must multiply exactly these in."""
+
+    def __init__(self, factors):
+        self.values = np.asarray(factors, dtype=float)
+
+    def factors(self, lights):
+        return self.values[:, : lights.m]
+
+
+@pytest.mark.gl
+@pytest.mark.parametrize("m", [3, 5, 18])  # one gradient pass; two; two shading passes
+def test_shadow_factors_in_the_pass_agree_with_numpy(gpu, geometry, m):
+    """VTK's shadow factor on the GPU: value, intensities and gradients as numpy's."""
+    import dataclasses
+
+    points, normals = geometry("pelvis_left_vhf.ply")
+    rng = np.random.default_rng(40 + m)
+    problem = make_problem(points, normals, rng, True, True, False)
+    lights = random_rig(rng, m, True, False)
+    problem.weights[undecidable(problem, lights, 0.05)] = 0.0
+    factors = np.where(
+        rng.uniform(size=(problem.n, m)) < 0.3, rng.uniform(0, 0.2, (problem.n, m)), 1.0
+    )
+    shadowed = dataclasses.replace(
+        problem,
+        effects=dataclasses.replace(problem.effects, shadows=True),
+        shadows=_FixedShadows(factors),
+    )
+    ref = NumpyBackend()
+    ref.set_problem(shadowed)
+    gpu.set_problem(shadowed)
+    np.testing.assert_allclose(
+        gpu.intensities(lights, 0.05), ref.intensities(lights, 0.05), atol=1e-4
+    )
+    want, want_grad = ref.data_terms_and_grad(lights, 0.05, 1e-3)
+    got, got_grad = gpu.data_terms_and_grad(lights, 0.05, 1e-3)
+    np.testing.assert_allclose(got, want, rtol=REL_TERMS, atol=0)
+    for field in ("position", "direction", "intensity", "cone"):
+        a, b = getattr(want_grad, field), getattr(got_grad, field)
+        assert np.abs(a - b).max() <= REL_GRAD * max(np.abs(a).max(), 1e-12), field
+    # and the factors matter: without them both backends give another value
+    ref.set_problem(problem)
+    assert abs(ref.data_terms(lights, 0.05).sum() - want.sum()) > 1e-3 * want.sum()

@@ -159,8 +159,53 @@ def test_shadows_true_turns_the_plotter_s_shadows_on():
         p.close()
     with pytest.raises(cv.InvalidArgumentError, match="shadows"):
         cv.LightDesigner(pv.Sphere(), shadows="auto")
-    with pytest.raises(cv.InvalidArgumentError, match="gpu"):
-        cv.LightDesigner(pv.Sphere(), shadows=True, backend="gpu")
+
+
+@pytest.mark.gl
+def test_the_gpu_pass_sees_the_same_shadows(shadowed_scene):
+    """A shadow solve on each backend: on the solve's own problem (its ShadowTerm) the GPU
+    pass gives numpy's value, intensities and gradient, and its solve meets the stroke.
+    (The two solves may end in different rigs: the staged solve is sensitive to float32
+    rounding, benchmarks/results/backends.md.)"""
+    from crayon_vtk.backends.gpu import GpuBackend
+    from crayon_vtk.backends.numpy_backend import NumpyBackend
+    from crayon_vtk.shading import LightArrays
+
+    _, d0, pixels, aware, blind = shadowed_scene
+    pm = d0.prepared
+    shadowed = np.flatnonzero(
+        pixels.interior & (pm.part == 0) & (aware < 0.6 * blind) & (blind > 0.4)
+    )
+    mesh = pv.PolyData(pm.points, faces=np.c_[np.full(pm.n_faces, 3), pm.faces])
+    results = {}
+    for backend in ("numpy", "gpu"):
+        d = cv.LightDesigner(mesh, lights=d0.lights, shadows=True, backend=backend, seed=0)
+        d.paint(d.prepared.kdtree.query(pm.points[shadowed[:100]] - d.prepared.center)[1])
+        res = d.solve()
+        assert res.backend == backend and res.effects.shadows and res.accepted
+        assert res.compliance["bright"] >= 0.9
+        results[backend] = (d, res)
+    d, res = results["numpy"]
+    problem = d._backend_obj.problem
+    assert problem.shadows is not None
+    gpu = GpuBackend()
+    try:
+        gpu.set_problem(problem)
+        ref = NumpyBackend()
+        ref.set_problem(problem)
+        for _, solved in results.values():
+            rig = LightArrays.from_spotlights(solved.lights, d.frame)
+            np.testing.assert_allclose(gpu.data_terms(rig), ref.data_terms(rig), rtol=1e-4)
+            assert np.abs(gpu.intensities(rig) - ref.intensities(rig)).max() < 1e-4
+            want, want_grad = ref.data_terms_and_grad(rig, 0.05, 1e-3)
+            got, got_grad = gpu.data_terms_and_grad(rig, 0.05, 1e-3)
+            np.testing.assert_allclose(got, want, rtol=1e-4)
+            scale = np.abs(want_grad.position).max()
+            assert np.abs(got_grad.position - want_grad.position).max() <= 1e-3 * scale
+    finally:
+        gpu.close()
+        for designer, _ in results.values():
+            designer.close()
 
 
 def test_plotter_crayon_toggles_shadows():

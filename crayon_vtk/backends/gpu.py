@@ -39,6 +39,8 @@ from .base import ObjectiveBackend, Problem
 #: Lights per shader pass; a rig with more is evaluated in several passes whose
 #: intensities are accumulated before the clamp (the clamp makes data terms non-additive).
 MAX_LIGHTS = 16
+#: Shadow-factor textures a shading pass reads: four lights each, MAX_LIGHTS in all.
+SHADOW_TEXTURES = MAX_LIGHTS // 4
 #: Lights per gradient pass: 8 derivative floats each in two RGBA targets, plus one target
 #: for the value, is 7 of the 8 draw buffers OpenGL 3.2 guarantees.
 GRAD_LIGHTS = 3
@@ -185,15 +187,17 @@ class _Buffers:
     accum: list = field(default_factory=list)  # two R32F _Targets, only for > MAX_LIGHTS lights
     #: GRAD_TARGETS RGBA32F textures per level, side .. 1; made by the first gradient call
     grad_levels: list = field(default_factory=list)
+    #: SHADOW_TEXTURES RGBA32F textures of shadow factors, 4 lights each; made for shadows
+    shadow: list = field(default_factory=list)
 
     def targets(self) -> list:
         return self.levels + self.accum + self.grad_levels
 
     def all_textures(self) -> list:
-        return self.data + [tex for t in self.targets() for tex in t.textures]
+        return self.data + self.shadow + [tex for t in self.targets() for tex in t.textures]
 
     def release(self, window) -> None:
-        for tex in self.data:
+        for tex in self.data + self.shadow:
             tex.ReleaseGraphicsResources(window)
         for target in self.targets():
             target.release(window)
@@ -225,6 +229,15 @@ def _vertex_data(problem: Problem, side: int) -> list[np.ndarray]:
         padded[:n] = col
         out.append(padded)
     return out
+
+
+def _shadow_data(shadow, start: int, stop: int, side: int, textures: int) -> list[np.ndarray]:
+    """Shadow factors of lights ``start:stop`` as ``textures`` (side*side, 4) float32 arrays,
+    four lights per texture (1 where there is no light)."""
+    n = len(shadow)
+    packed = np.ones((side * side, 4 * textures), dtype=np.float32)
+    packed[:n, : stop - start] = shadow[:, start:stop]
+    return [np.ascontiguousarray(packed[:, 4 * k : 4 * k + 4]) for k in range(textures)]
 
 
 def _light_uniforms(lights: LightArrays, start: int, stop: int, sine: bool = False) -> dict:
@@ -306,6 +319,7 @@ def _defines(effects: Effects, intensity: bool = False, has_base: bool = False) 
             ("SPECULAR", effects.specular),
             ("CONE", effects.cone),
             ("ATTENUATION", effects.attenuation),
+            ("SHADOWS", effects.shadows),
             ("OUTPUT_INTENSITY", intensity),
             ("HAS_BASE", has_base),
         )
@@ -340,6 +354,11 @@ class GpuBackend(ObjectiveBackend):
     float32 rounding of the cut, where either side may be taken. Rigs of more than
     :data:`MAX_LIGHTS` lights take several shading passes.
 
+    With ``Problem.shadows`` (VTK's shadow maps), each evaluation asks it for the (n, m)
+    factors first (a bake renders in the maps' own window, so before this context is made
+    current) and the passes multiply them into each light's term, as
+    :func:`crayon_vtk.shading.shade` does.
+
     :meth:`data_terms_and_grad` (analytic gradients, as numpy's) takes one shading pass for
     c, then one gradient pass per :data:`GRAD_LIGHTS` lights writing the value and the 8
     derivatives per light into :data:`GRAD_TARGETS` float render targets, each reduced by
@@ -367,6 +386,7 @@ class GpuBackend(ObjectiveBackend):
         self.thread = threading.get_ident()
         self._buffers: _Buffers | None = None
         self._passes: dict = {}
+        self._shadow = None  # this evaluation's (n, m) shadow factors (Problem.shadows)
         self._closed = False
         try:
             _require_context(self.window)
@@ -425,6 +445,8 @@ class GpuBackend(ObjectiveBackend):
         self.evaluations += 1
         if self._require_problem().n == 0:
             return np.zeros(2)
+        # before our context is made current: a bake renders in the maps' own window
+        self._shadow = self._shadow_factors(lights)
         with self._context():
             self._shade(lights, softness, intensity=False)
             self._reduce()
@@ -436,6 +458,8 @@ class GpuBackend(ObjectiveBackend):
         n = self._require_problem().n
         if n == 0:
             return np.zeros(0)
+        # before our context is made current: a bake renders in the maps' own window
+        self._shadow = self._shadow_factors(lights)
         with self._context():
             self._shade(lights, softness, intensity=True)
             side = self._buffers.side
@@ -458,6 +482,8 @@ class GpuBackend(ObjectiveBackend):
         if self._require_problem().n == 0:
             return np.zeros(2), grad
         sums = np.zeros(2)
+        # before our context is made current: a bake renders in the maps' own window
+        self._shadow = self._shadow_factors(lights)
         with self._context():
             if not self._buffers.grad_levels:
                 self._buffers.grad_levels = self._create_pyramid(self._buffers.side, GRAD_TARGETS)
@@ -489,7 +515,8 @@ class GpuBackend(ObjectiveBackend):
 
     def _grad_pass(self, lights, start, stop, softness, abs_eps) -> None:
         p = self.problem
-        key = ("grad", p.effects.specular, p.effects.cone, p.effects.attenuation)
+        e = p.effects
+        key = ("grad", e.specular, e.cone, e.attenuation, self._shadow is not None)
         program = self._pass(key).bind()
         m = p.material
         target = self._buffers.grad_levels[0]
@@ -506,6 +533,8 @@ class GpuBackend(ObjectiveBackend):
         _set_light_uniforms(program, lights, start, stop, sine=True)
         inputs = dict(zip(("u_points", "u_normals", "u_extra", "u_expo"), self._buffers.data))
         inputs["u_c"] = self._buffers.levels[0].texture
+        if self._shadow is not None:
+            inputs["u_shadow0"] = self._upload_shadow(start, stop, 1)[0]
         self._draw(key, program, inputs, target, used_rows(p.n, target.side))
 
     def _require_problem(self) -> Problem:
@@ -537,6 +566,7 @@ class GpuBackend(ObjectiveBackend):
             p.effects.specular,
             p.effects.cone,
             p.effects.attenuation,
+            self._shadow is not None,
             intensity,
             base is not None,
         )
@@ -556,7 +586,27 @@ class GpuBackend(ObjectiveBackend):
         inputs = dict(zip(("u_points", "u_normals", "u_extra", "u_expo"), self._buffers.data))
         if base is not None:
             inputs["u_base"] = base.texture
+        if self._shadow is not None:
+            textures = self._upload_shadow(start, stop, SHADOW_TEXTURES)
+            inputs.update({f"u_shadow{k}": tex for k, tex in enumerate(textures)})
         self._draw(key, program, inputs, target, used_rows(p.n, target.side))
+
+    def _shadow_factors(self, lights: LightArrays):
+        """(n, m) float32 shadow factors of the rig (``Problem.shadows``), or None."""
+        shadows = self.problem.shadows
+        if shadows is None or lights.m == 0:
+            return None
+        return np.asarray(shadows.factors(lights), dtype=np.float32)
+
+    def _upload_shadow(self, start: int, stop: int, count: int) -> list:
+        """The first ``count`` shadow textures, holding lights ``start:stop``."""
+        buffers = self._buffers
+        while len(buffers.shadow) < SHADOW_TEXTURES:
+            buffers.shadow.append(_float_texture(self.window, buffers.side, 4))
+        data = _shadow_data(self._shadow, start, stop, buffers.side, count)
+        for tex, arr in zip(buffers.shadow, data):
+            _fill_texture(tex, buffers.side, 4, arr)
+        return buffers.shadow[:count]
 
     def _reduce(self, levels=None) -> None:
         """Sum 2x2 blocks level by level down to the 1x1 texel (every target of a level)."""
@@ -603,11 +653,11 @@ class GpuBackend(ObjectiveBackend):
                 source = _shader_source("reduce_fs.glsl")
                 source = source.replace("//CRAYON::Defines", f"#define TARGETS {key[1]}")
             elif key[0] == "grad":
-                defines = _defines(Effects(*key[1:]))
+                defines = _defines(Effects(*key[1:]))  # specular, cone, attenuation, shadows
                 source = _shader_source("grad_fs.glsl").replace("//CRAYON::Defines", defines)
             else:
-                _, spec, cone, att, intensity, has_base = key
-                defines = _defines(Effects(spec, cone, att), intensity, has_base)
+                _, spec, cone, att, shadows, intensity, has_base = key
+                defines = _defines(Effects(spec, cone, att, shadows), intensity, has_base)
                 source = _shader_source("shade_fs.glsl").replace("//CRAYON::Defines", defines)
             self._passes[key] = _Pass(self.window, source)
         return self._passes[key]

@@ -35,10 +35,14 @@ uniform float u_specular;
 uniform float u_power;
 uniform float u_softness;
 uniform float u_eps;               // smoothing of |r|; 0 = exact |r| with sign(r)
+#ifdef SHADOWS
+uniform sampler2D u_shadow0;       // VTK's shadow-map factor of lights 0, 1, 2 (rgb)
+#endif
 
 // d(F)/d(light j) of one vertex with dF/dc = k: (dF/dp, dF/dI) in a, (dF/da, dF/dpsi) in b.
 // Called with constant j (no dynamically indexed arrays in the fragment program).
-void light_grad(int j, vec3 x, vec3 n, vec3 vr, float k, out vec4 a, out vec4 b)
+// sh: the light's shadow factor at the vertex, constant in the derivatives (shading.shade).
+void light_grad(int j, vec3 x, vec3 n, vec3 vr, float k, float sh, out vec4 a, out vec4 b)
 {
   a = vec4(0.0);
   b = vec4(0.0);
@@ -89,7 +93,7 @@ void light_grad(int j, vec3 x, vec3 n, vec3 vr, float k, out vec4 a, out vec4 b)
     s = gate * pe;
   }
 #endif
-  float att = h * s;
+  float att = h * s * sh;
   float lit = att * ndl;
   if (lit <= 0.0)
   {
@@ -105,7 +109,7 @@ void light_grad(int j, vec3 x, vec3 n, vec3 vr, float k, out vec4 a, out vec4 b)
   pw = pow(mrv, u_power);
   a3 = rv > 1e-5 ? kI * u_specular * att * u_power * pow(mrv, u_power - 1.0) : 0.0;
 #endif
-  float a1 = kI * (u_diffuse * ndl + u_specular * pw);  // coefficient of d(att)
+  float a1 = kI * (u_diffuse * ndl + u_specular * pw) * sh;  // coefficient of d(h s)
   float a2 = kI * u_diffuse * att;                      // coefficient of d(N.-L)
   float inv_d = 1.0 / d;
   float h_ds = h * ds_dcd;
@@ -171,10 +175,14 @@ void main()
     }
     value = ex.w < 0.5 ? vec4(w * v, 0.0, 0.0, 0.0) : vec4(0.0, w * v, 0.0, 0.0);
   }
+  vec4 sh = vec4(1.0);
+#ifdef SHADOWS
+  sh = texelFetch(u_shadow0, ij, 0);
+#endif
   vec4 a0, b0, a1, b1, a2, b2;
-  light_grad(0, pt.xyz, nw.xyz, ex.xyz, k, a0, b0);
-  light_grad(1, pt.xyz, nw.xyz, ex.xyz, k, a1, b1);
-  light_grad(2, pt.xyz, nw.xyz, ex.xyz, k, a2, b2);
+  light_grad(0, pt.xyz, nw.xyz, ex.xyz, k, sh.x, a0, b0);
+  light_grad(1, pt.xyz, nw.xyz, ex.xyz, k, sh.y, a1, b1);
+  light_grad(2, pt.xyz, nw.xyz, ex.xyz, k, sh.z, a2, b2);
   gl_FragData[0] = value;
   gl_FragData[1] = a0;
   gl_FragData[2] = b0;

@@ -33,6 +33,27 @@ uniform float u_diffuse;
 uniform float u_specular;
 uniform float u_power;
 uniform float u_softness;          // smoothstep width in cosine units; 0 = VTK's hard cut
+#ifdef SHADOWS
+// VTK's shadow-map factor per light of this chunk, four lights per texture
+uniform sampler2D u_shadow0;
+uniform sampler2D u_shadow1;
+uniform sampler2D u_shadow2;
+uniform sampler2D u_shadow3;
+
+float shadow_of(int j, ivec2 ij)
+{
+  vec4 v;
+  if (j < 4)
+    v = texelFetch(u_shadow0, ij, 0);
+  else if (j < 8)
+    v = texelFetch(u_shadow1, ij, 0);
+  else if (j < 12)
+    v = texelFetch(u_shadow2, ij, 0);
+  else
+    v = texelFetch(u_shadow3, ij, 0);
+  return v[j % 4];
+}
+#endif
 
 #ifdef CONE
 // shading._spot_factor: gate(cd) * max(cd, 0)^e, with 0^0 = 1 as numpy's where(e == 0).
@@ -87,6 +108,9 @@ void main()
 #endif
 #ifdef CONE
     att *= spot_factor(dot(l, u_dir[j]), j);
+#endif
+#ifdef SHADOWS
+    att *= shadow_of(j, ij);
 #endif
     float g = -att * dot(n, l);
     if (g > 0.0)
