@@ -429,3 +429,20 @@ def test_viewer_opens_several_meshes_as_one_scene(xvfb_display, qtbot, tmp_path)
         assert win.last_result is not None and win.last_result.accepted
     finally:
         _close(win)
+
+
+def test_viewer_shadows_toggle_and_a_shadow_solve(viewer):
+    from crayon_vtk.scene import has_shadow_pass
+
+    action = viewer.actions["shadows"]
+    assert not action.isChecked() and not viewer.designer.shadows
+    action.trigger()
+    assert action.isChecked() and viewer.designer.shadows
+    assert has_shadow_pass(viewer.plotter.renderer)
+    d = viewer.designer
+    d.paint(np.arange(0, d.mesh.n_points, 97)[:80], pen="bright")
+    assert viewer.solve() and viewer.wait_for_solve()
+    res = viewer.last_result
+    assert res is not None and res.accepted and res.effects.shadows
+    action.trigger()
+    assert not viewer.designer.shadows and not has_shadow_pass(viewer.plotter.renderer)
