@@ -503,9 +503,12 @@ class CrayonComponent:
         d = self._require()
         if self.solving:
             raise InvalidArgumentError("cannot clear the strokes while a solve is running")
+        n = len(d.pending_strokes)
         d.clear_strokes()
+        self.message = f"{n} pending stroke(s) cleared"
         self._sync()
         self._emit("strokes")
+        self._emit("message")
 
     def _surface_point(self, xy):
         """The first surface point under display pixel ``xy`` (lifted off it), or ``None``."""

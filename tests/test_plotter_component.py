@@ -275,3 +275,17 @@ def test_close_releases_the_session(pelvis):
     assert len(c.light_glyphs) == 1
     p.close()
     assert c.designer is None and c.light_glyphs == []
+
+
+def test_clear_strokes_says_so(scene):
+    p, d = scene
+    c = p.crayon
+    c.set_pen("bright")
+    d.paint(np.arange(20), pen="bright")
+    d.paint(np.arange(20, 40), pen="dark")
+    events = []
+    c.add_listener(events.append)
+    c.clear_strokes()
+    assert d.pending_strokes == [] and not c.mark_actors
+    assert c.message == "2 pending stroke(s) cleared" and "message" in events
+    c.remove_listener(events.append)
