@@ -161,11 +161,6 @@ class LightDesigner:
             self._read_scene(mesh)
         else:
             self.prepared = mesh if isinstance(mesh, PreparedMesh) else PreparedMesh(mesh)
-        if backend == "gpu" and self.appearance is not None:
-            raise InvalidArgumentError(
-                "backend='gpu' models one uniform white material; a scene with its own "
-                "colours solves on backend='numpy' (or 'auto')"
-            )
         self.seed = int(seed)
         self.backend = backend
         self.frame = Frame(self.prepared.center.copy(), self.prepared.diagonal)
@@ -712,7 +707,7 @@ class LightDesigner:
         )
         if self._backend_obj is None or grown:
             self._backend_size = n_vertices
-            if self.backend == "numpy" or self.appearance is not None or self.fixed_lights:
+            if self.backend == "numpy":
                 from .backends.numpy_backend import NumpyBackend
 
                 self._backend_obj = NumpyBackend()

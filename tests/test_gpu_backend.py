@@ -745,3 +745,46 @@ def test_shadow_factors_in_the_pass_agree_with_numpy(gpu, geometry, m):
     # and the factors matter: without them both backends give another value
     ref.set_problem(problem)
     assert abs(ref.data_terms(lights, 0.05).sum() - want.sum()) > 1e-3 * want.sum()
+
+
+@pytest.mark.gl
+@pytest.mark.parametrize("m", [2, 5, 18])
+def test_per_vertex_colours_in_the_pass_agree_with_numpy(gpu, geometry, m):
+    """A user's scene (crayon_vtk.appearance.Appearance: per-vertex colours, base and
+    specular power) under coloured lights: the pass gives numpy's luminance and gradient."""
+    import dataclasses
+
+    from crayon_vtk.appearance import Appearance
+
+    points, normals = geometry("pelvis_left_vhf.ply")
+    rng = np.random.default_rng(60 + m)
+    problem = make_problem(points, normals, rng, True, True, True)
+    n = problem.n
+    appearance = Appearance(
+        ambient=rng.uniform(0.0, 0.15, (n, 3)),
+        diffuse=rng.uniform(0.2, 0.9, (n, 3)),
+        specular=rng.uniform(0.0, 0.4, (n, 3)),
+        specular_power=rng.uniform(5.0, 40.0, n),
+        emission=rng.uniform(0.0, 0.1, (n, 3)),
+        albedo=np.ones(n),
+    )
+    coloured = dataclasses.replace(problem, material=appearance)
+    lights = random_rig(rng, m, True, True)
+    lights.chroma = rng.uniform(0.6, 1.4, (m, 3))
+    coloured.weights[undecidable(coloured, lights, 0.05)] = 0.0
+    ref = NumpyBackend()
+    ref.set_problem(coloured)
+    gpu.set_problem(coloured)
+    np.testing.assert_allclose(
+        gpu.intensities(lights, 0.05), ref.intensities(lights, 0.05), atol=1e-4
+    )
+    want, want_grad = ref.data_terms_and_grad(lights, 0.05, 1e-3)
+    got, got_grad = gpu.data_terms_and_grad(lights, 0.05, 1e-3)
+    np.testing.assert_allclose(got, want, rtol=REL_TERMS, atol=0)
+    for field in ("position", "direction", "intensity", "cone"):
+        a, b = getattr(want_grad, field), getattr(got_grad, field)
+        assert np.abs(a - b).max() <= REL_GRAD * max(np.abs(a).max(), 1e-12), field
+    # the colours matter: under the uniform material the vertices shade otherwise
+    coloured_c = gpu.intensities(lights, 0.05)
+    gpu.set_problem(problem)
+    assert np.abs(gpu.intensities(lights, 0.05) - coloured_c).max() > 0.05

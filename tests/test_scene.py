@@ -354,13 +354,6 @@ def test_empty_scene_and_bad_source_raise():
     p.close()
     with pytest.raises(cv.CrayonError):
         cv.LightDesigner([object()])
-    with pytest.raises(cv.InvalidArgumentError, match="uniform"):
-        q = _plotter()
-        q.add_mesh(pv.Sphere(), color="red", smooth_shading=True)
-        try:
-            cv.LightDesigner(q, backend="gpu")
-        finally:
-            q.close()
 
 
 def test_plotter_crayon_enable_without_mesh_keeps_the_scene():
@@ -383,3 +376,43 @@ def test_plotter_crayon_enable_without_mesh_keeps_the_scene():
     assert {k for k in p.renderer.actors if not k.startswith("crayon-")} == user_actors
     assert actor in p.renderer.actors.values()
     p.close()
+
+
+@pytest.mark.gl
+def test_the_gpu_pass_models_the_scene_s_colours(solved_scene):
+    """The scene's problem (per-vertex colours, the light kit in the base term) on the GPU
+    pass: numpy's value, intensities and gradient; and a GPU solve of the same strokes."""
+    from crayon_vtk.backends.gpu import GpuBackend
+    from crayon_vtk.backends.numpy_backend import NumpyBackend
+    from crayon_vtk.shading import LightArrays
+
+    d = solved_scene["designer"]
+    problem = d._backend_obj.problem
+    rig = LightArrays.from_spotlights(d.lights, d.frame)
+    gpu = GpuBackend()
+    try:
+        gpu.set_problem(problem)
+        ref = NumpyBackend()
+        ref.set_problem(problem)
+        np.testing.assert_allclose(gpu.data_terms(rig), ref.data_terms(rig), rtol=1e-4)
+        assert np.abs(gpu.intensities(rig) - ref.intensities(rig)).max() < 1e-4
+        want, want_grad = ref.data_terms_and_grad(rig, 0.05, 1e-3)
+        got, got_grad = gpu.data_terms_and_grad(rig, 0.05, 1e-3)
+        np.testing.assert_allclose(got, want, rtol=1e-4)
+        scale = np.abs(want_grad.position).max()
+        # float32 pow() through soft spots of exponent up to 128 (the random rigs of
+        # tests/test_gpu_backend.py keep exponents <= 3 and agree to 5e-5)
+        assert np.abs(got_grad.position - want_grad.position).max() <= 1e-2 * scale
+    finally:
+        gpu.close()
+    p, _ = three_actor_scene()
+    try:
+        g = cv.LightDesigner(p, backend="gpu")
+        g.paint(solved_scene["strokes"]["bright"], pen="bright")
+        g.paint(solved_scene["strokes"]["dark"], pen="dark")
+        res = g.solve()
+        assert res.backend == "gpu" and res.accepted
+        assert min(res.compliance["bright"], res.compliance["dark"]) >= 0.8
+        g.close()
+    finally:
+        p.close()

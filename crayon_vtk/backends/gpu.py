@@ -32,8 +32,10 @@ from vtkmodules.vtkRenderingOpenGL2 import (
     vtkTextureObject,
 )
 
+from ..appearance import Appearance
 from ..errors import BackendUnavailableError, InvalidArgumentError
 from ..shading import Effects, LightArrays, LightGradient
+from ..spotlight import LUMINANCE_WEIGHTS
 from .base import ObjectiveBackend, Problem
 
 #: Lights per shader pass; a rig with more is evaluated in several passes whose
@@ -41,6 +43,10 @@ from .base import ObjectiveBackend, Problem
 MAX_LIGHTS = 16
 #: Shadow-factor textures a shading pass reads: four lights each, MAX_LIGHTS in all.
 SHADOW_TEXTURES = MAX_LIGHTS // 4
+#: Per-vertex data textures: points, normals, reflect(V, N), exposure, and for a scene's
+#: colours diffuse and specular (made when a problem has them).
+DATA_TEXTURES = 6
+_DATA_NAMES = ("u_points", "u_normals", "u_extra", "u_expo", "u_diffuse_rgb", "u_specular_rgb")
 #: Lights per gradient pass: 8 derivative floats each in two RGBA targets, plus one target
 #: for the value, is 7 of the 8 draw buffers OpenGL 3.2 guarantees.
 GRAD_LIGHTS = 3
@@ -204,8 +210,11 @@ class _Buffers:
 
 
 def _vertex_data(problem: Problem, side: int) -> list[np.ndarray]:
-    """The four (side*side, 4) float32 arrays uploaded per problem, zero-padded: the last
-    holds the over-exposure penalty (gain, cap) of ``Problem.exposure_gain``."""
+    """The (side*side, 4) float32 arrays uploaded per problem, zero-padded: points, normals,
+    reflect(V, N), the over-exposure penalty (gain, cap) of ``Problem.exposure_gain``, and
+    for a per-vertex :class:`~crayon_vtk.appearance.Appearance` two more: the diffuse RGB
+    times the luminance weights with the base luminance (ambient and fixed lights), and the
+    specular RGB times the weights with the specular power."""
     n = problem.n
     X = np.asarray(problem.points, dtype=float)
     N = np.asarray(problem.normals, dtype=float)
@@ -223,6 +232,12 @@ def _vertex_data(problem: Problem, side: int) -> list[np.ndarray]:
         np.c_[vr, (np.asarray(problem.groups) != 0).astype(float)],
         np.c_[gain, cap, np.zeros((n, 2))],
     ]
+    if isinstance(problem.material, Appearance):
+        a, w = problem.material, np.asarray(LUMINANCE_WEIGHTS)
+        columns += [
+            np.c_[a.diffuse * w, a.base_luminance()],
+            np.c_[a.specular * w, a.specular_power],
+        ]
     out = []
     for col in columns:
         padded = np.zeros((side * side, 4), dtype=np.float32)
@@ -240,7 +255,9 @@ def _shadow_data(shadow, start: int, stop: int, side: int, textures: int) -> lis
     return [np.ascontiguousarray(packed[:, 4 * k : 4 * k + 4]) for k in range(textures)]
 
 
-def _light_uniforms(lights: LightArrays, start: int, stop: int, sine: bool = False) -> dict:
+def _light_uniforms(
+    lights: LightArrays, start: int, stop: int, sine: bool = False, chroma: bool = False
+) -> dict:
     """Flat float32 uniform arrays for lights ``start:stop`` (``u_sin`` for the gradient)."""
     sl = slice(start, stop)
 
@@ -256,16 +273,20 @@ def _light_uniforms(lights: LightArrays, start: int, stop: int, sine: bool = Fal
         "u_exp": (1, flat(lights.exponent)),
         "u_spot": (1, flat(lights.is_spot.astype(float))),
     }
+    if chroma:
+        out["u_chroma"] = (3, flat(lights.chroma))
     if sine:
         out["u_sin"] = (1, flat(np.sin(lights.cone)))
         out["u_eslope"] = (1, flat(lights.exponent_slope))
     return out
 
 
-def _set_light_uniforms(program, lights: LightArrays, start: int, stop: int, sine=False) -> None:
+def _set_light_uniforms(
+    program, lights: LightArrays, start: int, stop: int, sine=False, chroma=False
+) -> None:
     program.SetUniformi("u_m", stop - start)
     if stop > start:
-        for name, (comps, values) in _light_uniforms(lights, start, stop, sine).items():
+        for name, (comps, values) in _light_uniforms(lights, start, stop, sine, chroma).items():
             setter = program.SetUniform3fv if comps == 3 else program.SetUniform1fv
             setter(name, stop - start, values)
 
@@ -312,7 +333,9 @@ class _Pass:
         self._vao_ready = False
 
 
-def _defines(effects: Effects, intensity: bool = False, has_base: bool = False) -> str:
+def _defines(
+    effects: Effects, intensity: bool = False, has_base: bool = False, *, per_vertex=False
+) -> str:
     names = [
         n
         for n, on in (
@@ -322,6 +345,7 @@ def _defines(effects: Effects, intensity: bool = False, has_base: bool = False) 
             ("SHADOWS", effects.shadows),
             ("OUTPUT_INTENSITY", intensity),
             ("HAS_BASE", has_base),
+            ("PER_VERTEX", per_vertex),
         )
         if on
     ]
@@ -422,13 +446,16 @@ class GpuBackend(ObjectiveBackend):
             if self._buffers is None or self._buffers.side != side:
                 self._release_buffers()
                 self._buffers = self._create_buffers(side)
-            for tex, arr in zip(self._buffers.data, _vertex_data(problem, side)):
+            arrays = _vertex_data(problem, side)
+            while len(self._buffers.data) < len(arrays):  # a scene's colours: two more
+                self._buffers.data.append(_float_texture(self.window, side, 4))
+            for tex, arr in zip(self._buffers.data, arrays):
                 _fill_texture(tex, side, 4, arr)
             self._clear_targets()
         super().set_problem(problem)
 
     def _create_buffers(self, side: int) -> _Buffers:
-        data = [_float_texture(self.window, side, 4) for _ in range(4)]
+        data = [_float_texture(self.window, side, 4) for _ in range(DATA_TEXTURES - 2)]
         return _Buffers(side, data, self._create_pyramid(side, 1, comps=2))
 
     def _create_pyramid(self, side: int, count: int, comps: int = 4) -> list:
@@ -516,22 +543,25 @@ class GpuBackend(ObjectiveBackend):
     def _grad_pass(self, lights, start, stop, softness, abs_eps) -> None:
         p = self.problem
         e = p.effects
-        key = ("grad", e.specular, e.cone, e.attenuation, self._shadow is not None)
+        key = (
+            "grad",
+            e.specular,
+            e.cone,
+            e.attenuation,
+            self._shadow is not None,
+            self._per_vertex,
+        )
         program = self._pass(key).bind()
-        m = p.material
         target = self._buffers.grad_levels[0]
         program.SetUniformi("u_n", p.n)
         program.SetUniformi("u_side", target.side)
-        for name, value in (
-            ("u_diffuse", m.diffuse),
-            ("u_specular", m.specular),
-            ("u_power", m.specular_power),
+        for name, value in self._material_uniforms(ambient=False) + [
             ("u_softness", softness),
             ("u_eps", abs_eps),
-        ):
+        ]:
             program.SetUniformf(name, float(value))
-        _set_light_uniforms(program, lights, start, stop, sine=True)
-        inputs = dict(zip(("u_points", "u_normals", "u_extra", "u_expo"), self._buffers.data))
+        _set_light_uniforms(program, lights, start, stop, sine=True, chroma=self._per_vertex)
+        inputs = dict(zip(_DATA_NAMES[: self._data_count()], self._buffers.data))
         inputs["u_c"] = self._buffers.levels[0].texture
         if self._shadow is not None:
             inputs["u_shadow0"] = self._upload_shadow(start, stop, 1)[0]
@@ -567,29 +597,39 @@ class GpuBackend(ObjectiveBackend):
             p.effects.cone,
             p.effects.attenuation,
             self._shadow is not None,
+            self._per_vertex,
             intensity,
             base is not None,
         )
         program = self._pass(key).bind()
-        m = p.material
         program.SetUniformi("u_n", p.n)
         program.SetUniformi("u_side", target.side)
-        for name, value in (
-            ("u_ambient", m.ambient),
-            ("u_diffuse", m.diffuse),
-            ("u_specular", m.specular),
-            ("u_power", m.specular_power),
-            ("u_softness", softness),
-        ):
+        for name, value in self._material_uniforms(ambient=True) + [("u_softness", softness)]:
             program.SetUniformf(name, float(value))
-        _set_light_uniforms(program, lights, start, stop)
-        inputs = dict(zip(("u_points", "u_normals", "u_extra", "u_expo"), self._buffers.data))
+        _set_light_uniforms(program, lights, start, stop, chroma=self._per_vertex)
+        inputs = dict(zip(_DATA_NAMES[: self._data_count()], self._buffers.data))
         if base is not None:
             inputs["u_base"] = base.texture
         if self._shadow is not None:
             textures = self._upload_shadow(start, stop, SHADOW_TEXTURES)
             inputs.update({f"u_shadow{k}": tex for k, tex in enumerate(textures)})
         self._draw(key, program, inputs, target, used_rows(p.n, target.side))
+
+    @property
+    def _per_vertex(self) -> bool:
+        """Whether the problem's surface is a per-vertex Appearance (a user's scene)."""
+        return isinstance(self.problem.material, Appearance)
+
+    def _data_count(self) -> int:
+        return DATA_TEXTURES if self._per_vertex else DATA_TEXTURES - 2
+
+    def _material_uniforms(self, *, ambient: bool) -> list:
+        """A uniform Material's coefficients (a per-vertex one comes in textures)."""
+        if self._per_vertex:
+            return []
+        m = self.problem.material
+        out = [("u_diffuse", m.diffuse), ("u_specular", m.specular), ("u_power", m.specular_power)]
+        return ([("u_ambient", m.ambient)] if ambient else []) + out
 
     def _shadow_factors(self, lights: LightArrays):
         """(n, m) float32 shadow factors of the rig (``Problem.shadows``), or None."""
@@ -653,11 +693,14 @@ class GpuBackend(ObjectiveBackend):
                 source = _shader_source("reduce_fs.glsl")
                 source = source.replace("//CRAYON::Defines", f"#define TARGETS {key[1]}")
             elif key[0] == "grad":
-                defines = _defines(Effects(*key[1:]))  # specular, cone, attenuation, shadows
+                *effects, per_vertex = key[1:]  # specular, cone, attenuation, shadows
+                defines = _defines(Effects(*effects), per_vertex=per_vertex)
                 source = _shader_source("grad_fs.glsl").replace("//CRAYON::Defines", defines)
             else:
-                _, spec, cone, att, shadows, intensity, has_base = key
-                defines = _defines(Effects(spec, cone, att, shadows), intensity, has_base)
+                _, spec, cone, att, shadows, per_vertex, intensity, has_base = key
+                defines = _defines(
+                    Effects(spec, cone, att, shadows), intensity, has_base, per_vertex=per_vertex
+                )
                 source = _shader_source("shade_fs.glsl").replace("//CRAYON::Defines", defines)
             self._passes[key] = _Pass(self.window, source)
         return self._passes[key]

@@ -38,6 +38,15 @@ uniform float u_eps;               // smoothing of |r|; 0 = exact |r| with sign(
 #ifdef SHADOWS
 uniform sampler2D u_shadow0;       // VTK's shadow-map factor of lights 0, 1, 2 (rgb)
 #endif
+#ifdef PER_VERTEX
+uniform sampler2D u_diffuse_rgb;   // xyz diffuse RGB * luminance weights, w base luminance
+uniform sampler2D u_specular_rgb;  // xyz specular RGB * luminance weights, w specular power
+uniform vec3 u_chroma[GRAD_LIGHTS];
+#endif
+// this vertex's coefficients, set in main(): the material's, or its own colours'
+vec3 g_kdw;
+vec3 g_ksw;
+float g_power;
 
 // d(F)/d(light j) of one vertex with dF/dc = k: (dF/dp, dF/dI) in a, (dF/da, dF/dpsi) in b.
 // Called with constant j (no dynamically indexed arrays in the fragment program).
@@ -50,6 +59,14 @@ void light_grad(int j, vec3 x, vec3 n, vec3 vr, float k, float sh, out vec4 a, o
   {
     return;
   }
+#ifdef PER_VERTEX
+  float kd = dot(g_kdw, u_chroma[j]);
+  float ks = dot(g_ksw, u_chroma[j]);
+#else
+  float kd = u_diffuse;
+  float ks = u_specular;
+#endif
+  float power = g_power;
   vec3 dx = x - u_pos[j];
   float d = max(length(dx), 1e-12);
   vec3 l = dx / d;
@@ -106,16 +123,16 @@ void light_grad(int j, vec3 x, vec3 n, vec3 vr, float k, float sh, out vec4 a, o
 #ifdef SPECULAR
   rv = dot(l, vr);
   float mrv = max(rv, 1e-5);
-  pw = pow(mrv, u_power);
-  a3 = rv > 1e-5 ? kI * u_specular * att * u_power * pow(mrv, u_power - 1.0) : 0.0;
+  pw = pow(mrv, power);
+  a3 = rv > 1e-5 ? kI * ks * att * power * pow(mrv, power - 1.0) : 0.0;
 #endif
-  float a1 = kI * (u_diffuse * ndl + u_specular * pw) * sh;  // coefficient of d(h s)
-  float a2 = kI * u_diffuse * att;                      // coefficient of d(N.-L)
+  float a1 = kI * (kd * ndl + ks * pw) * sh;  // coefficient of d(h s)
+  float a2 = kI * kd * att;                   // coefficient of d(N.-L)
   float inv_d = 1.0 / d;
   float h_ds = h * ds_dcd;
   float alpha = a1 * (-s * dh_dd + h_ds * cd * inv_d) + a2 * ndl * inv_d + a3 * rv * inv_d;
   vec3 dp = alpha * l + (a2 * inv_d) * n - (a1 * h_ds * inv_d) * u_dir[j] - (a3 * inv_d) * vr;
-  a = vec4(dp, k * (u_diffuse * lit + u_specular * att * pw));
+  a = vec4(dp, k * (kd * lit + ks * att * pw));
   b = vec4((a1 * h_ds) * l, a1 * h * ds_dpsi);
 }
 
@@ -175,6 +192,17 @@ void main()
     }
     value = ex.w < 0.5 ? vec4(w * v, 0.0, 0.0, 0.0) : vec4(0.0, w * v, 0.0, 0.0);
   }
+#ifdef PER_VERTEX
+  vec4 kdw = texelFetch(u_diffuse_rgb, ij, 0);
+  vec4 ksw = texelFetch(u_specular_rgb, ij, 0);
+  g_kdw = kdw.xyz;
+  g_ksw = ksw.xyz;
+  g_power = ksw.w;
+#else
+  g_kdw = vec3(0.0);
+  g_ksw = vec3(0.0);
+  g_power = u_power;
+#endif
   vec4 sh = vec4(1.0);
 #ifdef SHADOWS
   sh = texelFetch(u_shadow0, ij, 0);

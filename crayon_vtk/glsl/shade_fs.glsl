@@ -33,6 +33,12 @@ uniform float u_diffuse;
 uniform float u_specular;
 uniform float u_power;
 uniform float u_softness;          // smoothstep width in cosine units; 0 = VTK's hard cut
+#ifdef PER_VERTEX
+// a user's scene: per-vertex colours (crayon_vtk.appearance.Appearance) and light colours
+uniform sampler2D u_diffuse_rgb;   // xyz diffuse RGB * luminance weights, w base luminance
+uniform sampler2D u_specular_rgb;  // xyz specular RGB * luminance weights, w specular power
+uniform vec3 u_chroma[MAX_LIGHTS]; // light colour / its luminance
+#endif
 #ifdef SHADOWS
 // VTK's shadow-map factor per light of this chunk, four lights per texture
 uniform sampler2D u_shadow0;
@@ -95,6 +101,13 @@ void main()
 #ifdef SPECULAR
   vec3 vr = texelFetch(u_extra, ij, 0).xyz;
 #endif
+#ifdef PER_VERTEX
+  vec4 kdw = texelFetch(u_diffuse_rgb, ij, 0);
+  vec4 ksw = texelFetch(u_specular_rgb, ij, 0);
+  float power = ksw.w;
+#else
+  float power = u_power;
+#endif
   float diffuse = 0.0;
   float specular = 0.0;
   for (int j = 0; j < u_m; ++j)
@@ -115,19 +128,34 @@ void main()
     float g = -att * dot(n, l);
     if (g > 0.0)
     {
+#ifdef PER_VERTEX
+      diffuse += g * u_int[j] * dot(kdw.xyz, u_chroma[j]);
+#else
       diffuse += g * u_int[j];
+#endif
 #ifdef SPECULAR
       // reflect(L, N) . V == L . reflect(V, N)
-      specular += att * pow(max(dot(l, vr), 1e-5), u_power) * u_int[j];
+      float sf = att * pow(max(dot(l, vr), 1e-5), power) * u_int[j];
+#ifdef PER_VERTEX
+      specular += sf * dot(ksw.xyz, u_chroma[j]);
+#else
+      specular += sf;
+#endif
 #endif
     }
   }
 #ifdef HAS_BASE
   float c = texelFetch(u_base, ij, 0).r;
+#elif defined(PER_VERTEX)
+  float c = kdw.w;
 #else
   float c = u_ambient;
 #endif
+#ifdef PER_VERTEX
+  c += diffuse + specular;
+#else
   c += u_diffuse * diffuse + u_specular * specular;
+#endif
 #ifdef OUTPUT_INTENSITY
   gl_FragData[0] = vec4(c, 0.0, 0.0, 0.0);
 #else
