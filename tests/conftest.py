@@ -131,3 +131,23 @@ def artifacts_dir() -> Path:
 @pytest.fixture
 def rng():
     return np.random.default_rng(1234)
+
+
+def assert_backends_agree(gpu, problem, rig, *, grad_rel: float, terms_rel: float = 1e-4):
+    """The GPU pass and numpy on one problem and rig: data terms, intensities (1e-4) and
+    every gradient field (relative to its largest entry) agree; the gradient at softness
+    0.05 and abs_eps 1e-3, the solver's first stage."""
+    from crayon_vtk.backends.numpy_backend import NumpyBackend
+
+    ref = NumpyBackend()
+    ref.set_problem(problem)
+    gpu.set_problem(problem)
+    np.testing.assert_allclose(gpu.data_terms(rig), ref.data_terms(rig), rtol=terms_rel)
+    assert np.abs(gpu.intensities(rig, 0.05) - ref.intensities(rig, 0.05)).max() < 1e-4
+    want, want_grad = ref.data_terms_and_grad(rig, 0.05, 1e-3)
+    got, got_grad = gpu.data_terms_and_grad(rig, 0.05, 1e-3)
+    np.testing.assert_allclose(got, want, rtol=terms_rel, atol=0)
+    for field in ("position", "direction", "intensity", "cone"):
+        a, b = getattr(want_grad, field), getattr(got_grad, field)
+        assert np.abs(a - b).max() <= grad_rel * max(np.abs(a).max(), 1e-12), field
+    return want

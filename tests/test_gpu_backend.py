@@ -730,19 +730,11 @@ def test_shadow_factors_in_the_pass_agree_with_numpy(gpu, geometry, m):
         effects=dataclasses.replace(problem.effects, shadows=True),
         shadows=_FixedShadows(factors),
     )
-    ref = NumpyBackend()
-    ref.set_problem(shadowed)
-    gpu.set_problem(shadowed)
-    np.testing.assert_allclose(
-        gpu.intensities(lights, 0.05), ref.intensities(lights, 0.05), atol=1e-4
-    )
-    want, want_grad = ref.data_terms_and_grad(lights, 0.05, 1e-3)
-    got, got_grad = gpu.data_terms_and_grad(lights, 0.05, 1e-3)
-    np.testing.assert_allclose(got, want, rtol=REL_TERMS, atol=0)
-    for field in ("position", "direction", "intensity", "cone"):
-        a, b = getattr(want_grad, field), getattr(got_grad, field)
-        assert np.abs(a - b).max() <= REL_GRAD * max(np.abs(a).max(), 1e-12), field
+    from .conftest import assert_backends_agree  # here: this file also runs as a script
+
+    want = assert_backends_agree(gpu, shadowed, lights, grad_rel=REL_GRAD, terms_rel=REL_TERMS)
     # and the factors matter: without them both backends give another value
+    ref = NumpyBackend()
     ref.set_problem(problem)
     assert abs(ref.data_terms(lights, 0.05).sum() - want.sum()) > 1e-3 * want.sum()
 
@@ -772,18 +764,9 @@ def test_per_vertex_colours_in_the_pass_agree_with_numpy(gpu, geometry, m):
     lights = random_rig(rng, m, True, True)
     lights.chroma = rng.uniform(0.6, 1.4, (m, 3))
     coloured.weights[undecidable(coloured, lights, 0.05)] = 0.0
-    ref = NumpyBackend()
-    ref.set_problem(coloured)
-    gpu.set_problem(coloured)
-    np.testing.assert_allclose(
-        gpu.intensities(lights, 0.05), ref.intensities(lights, 0.05), atol=1e-4
-    )
-    want, want_grad = ref.data_terms_and_grad(lights, 0.05, 1e-3)
-    got, got_grad = gpu.data_terms_and_grad(lights, 0.05, 1e-3)
-    np.testing.assert_allclose(got, want, rtol=REL_TERMS, atol=0)
-    for field in ("position", "direction", "intensity", "cone"):
-        a, b = getattr(want_grad, field), getattr(got_grad, field)
-        assert np.abs(a - b).max() <= REL_GRAD * max(np.abs(a).max(), 1e-12), field
+    from .conftest import assert_backends_agree  # here: this file also runs as a script
+
+    assert_backends_agree(gpu, coloured, lights, grad_rel=REL_GRAD, terms_rel=REL_TERMS)
     # the colours matter: under the uniform material the vertices shade otherwise
     coloured_c = gpu.intensities(lights, 0.05)
     gpu.set_problem(problem)

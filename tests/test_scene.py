@@ -13,7 +13,7 @@ from crayon_vtk.scene import SceneWarning, UnsupportedSceneError, read_scene
 from crayon_vtk.spotlight import luminance
 from crayon_vtk.target import MIN_ALBEDO, build_target
 
-from .conftest import mesh_path
+from .conftest import assert_backends_agree, mesh_path
 
 W = 800
 #: The whole scene is in view (triangles of 2-3 px): neighbouring depths differ more than
@@ -383,7 +383,6 @@ def test_the_gpu_pass_models_the_scene_s_colours(solved_scene):
     """The scene's problem (per-vertex colours, the light kit in the base term) on the GPU
     pass: numpy's value, intensities and gradient; and a GPU solve of the same strokes."""
     from crayon_vtk.backends.gpu import GpuBackend
-    from crayon_vtk.backends.numpy_backend import NumpyBackend
     from crayon_vtk.shading import LightArrays
 
     d = solved_scene["designer"]
@@ -391,18 +390,9 @@ def test_the_gpu_pass_models_the_scene_s_colours(solved_scene):
     rig = LightArrays.from_spotlights(d.lights, d.frame)
     gpu = GpuBackend()
     try:
-        gpu.set_problem(problem)
-        ref = NumpyBackend()
-        ref.set_problem(problem)
-        np.testing.assert_allclose(gpu.data_terms(rig), ref.data_terms(rig), rtol=1e-4)
-        assert np.abs(gpu.intensities(rig) - ref.intensities(rig)).max() < 1e-4
-        want, want_grad = ref.data_terms_and_grad(rig, 0.05, 1e-3)
-        got, got_grad = gpu.data_terms_and_grad(rig, 0.05, 1e-3)
-        np.testing.assert_allclose(got, want, rtol=1e-4)
-        scale = np.abs(want_grad.position).max()
         # float32 pow() through soft spots of exponent up to 128 (the random rigs of
         # tests/test_gpu_backend.py keep exponents <= 3 and agree to 5e-5)
-        assert np.abs(got_grad.position - want_grad.position).max() <= 1e-2 * scale
+        assert_backends_agree(gpu, problem, rig, grad_rel=1e-2)
     finally:
         gpu.close()
     p, _ = three_actor_scene()

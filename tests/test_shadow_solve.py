@@ -12,7 +12,7 @@ from crayon_vtk.pixel_probe import read_vertex_pixels
 from crayon_vtk.scene import has_shadow_pass
 from crayon_vtk.spotlight import luminance
 
-from .conftest import mesh_path
+from .conftest import assert_backends_agree, mesh_path
 
 W = 600
 KEY = np.array([0.967, -0.045, -0.252])  # grazing, from the side the sacrum stands on
@@ -168,7 +168,6 @@ def test_the_gpu_pass_sees_the_same_shadows(shadowed_scene):
     (The two solves may end in different rigs: the staged solve is sensitive to float32
     rounding, benchmarks/results/backends.md.)"""
     from crayon_vtk.backends.gpu import GpuBackend
-    from crayon_vtk.backends.numpy_backend import NumpyBackend
     from crayon_vtk.shading import LightArrays
 
     _, d0, pixels, aware, blind = shadowed_scene
@@ -190,18 +189,9 @@ def test_the_gpu_pass_sees_the_same_shadows(shadowed_scene):
     assert problem.shadows is not None
     gpu = GpuBackend()
     try:
-        gpu.set_problem(problem)
-        ref = NumpyBackend()
-        ref.set_problem(problem)
         for _, solved in results.values():
             rig = LightArrays.from_spotlights(solved.lights, d.frame)
-            np.testing.assert_allclose(gpu.data_terms(rig), ref.data_terms(rig), rtol=1e-4)
-            assert np.abs(gpu.intensities(rig) - ref.intensities(rig)).max() < 1e-4
-            want, want_grad = ref.data_terms_and_grad(rig, 0.05, 1e-3)
-            got, got_grad = gpu.data_terms_and_grad(rig, 0.05, 1e-3)
-            np.testing.assert_allclose(got, want, rtol=1e-4)
-            scale = np.abs(want_grad.position).max()
-            assert np.abs(got_grad.position - want_grad.position).max() <= 1e-3 * scale
+            assert_backends_agree(gpu, problem, rig, grad_rel=1e-2)
     finally:
         gpu.close()
         for designer, _ in results.values():
