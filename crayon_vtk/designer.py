@@ -255,9 +255,7 @@ class LightDesigner:
             surface = Appearance.uniform(self.material, self.prepared.n_points)
         if not self.fixed_lights:
             return surface
-        camera = self.camera() if camera is None else camera
-        if hasattr(camera, "camera") and hasattr(camera.camera, "GetPosition"):
-            camera = camera.camera
+        camera = self._view_camera(camera)
         world = [f.in_world(camera).as_spotlight(self.frame.scale) for f in self.fixed_lights]
         eye = self._eye_for(camera)
         unlit = surface.with_emission(np.zeros((surface.n, 3)))
@@ -310,10 +308,15 @@ class LightDesigner:
 
     def _placed_fixed(self, camera):
         """The fixed lights as world ``vtkLight``s for ``camera`` (what the baker sees)."""
+        camera = self._view_camera(camera)
+        return [f.in_world(camera).to_vtk() for f in self.fixed_lights]
+
+    def _view_camera(self, camera):
+        """``camera`` (a plotter's, a pv.Camera, a vtkCamera) or :meth:`camera` if None."""
         camera = self.camera() if camera is None else camera
         if hasattr(camera, "camera") and hasattr(camera.camera, "GetPosition"):
             camera = camera.camera
-        return [f.in_world(camera).to_vtk() for f in self.fixed_lights]
+        return camera
 
     def _shadows_of(self, rig, camera):
         """Shadow factors (n, k) of the fixed lights and (n, m) of ``rig``, or (None, None)
@@ -504,11 +507,16 @@ class LightDesigner:
         """
         return np.clip(self._model(lights, camera, rgb=True), 0.0, 1.0)
 
-    def _model(self, lights, camera, *, rgb: bool) -> np.ndarray:
+    def _model_inputs(self, rig, camera):
+        """The surface (fixed lights included) and the rig's shadow factors for ``camera``:
+        one bake of every light."""
+        fixed_shadow, rig_shadow = self._shadows_of(rig, camera)
+        return self._surface(camera, fixed_shadow), rig_shadow
+
+    def _model(self, lights, camera, *, rgb: bool, inputs=None) -> np.ndarray:
         rig = self._lights if lights is None else coerce_lights(lights)
         pm = self.prepared
-        fixed_shadow, rig_shadow = self._shadows_of(rig, camera)
-        surface = self._surface(camera, fixed_shadow)
+        surface, rig_shadow = self._model_inputs(rig, camera) if inputs is None else inputs
         if rgb and isinstance(surface, Material):
             surface = Appearance.uniform(surface, pm.n_points)
         model = shade_rgb if rgb else shade
@@ -619,12 +627,13 @@ class LightDesigner:
         effects = self.effects()
         if opts.max_new_lights > 0 and not effects.cone:
             effects = replace(effects, cone=True)
-        surface = self._surface(None, self._shadows_of(self._lights, None)[0])
+        inputs = self._model_inputs(self._lights, None)  # the maps are baked once here
+        surface = inputs[0]
         problem = build_problem(
             self.prepared,
             self.frame,
             strokes=strokes,
-            current=self.intensities(),
+            current=self._model(None, None, rgb=False, inputs=inputs),
             material=surface,
             eye=self._eye_for(None),
             effects=effects,

@@ -90,6 +90,7 @@ class SolveProblem:
     options: object
     rng: np.random.Generator
     warnings: list = field(default_factory=list)
+    _visibility: tuple | None = field(default=None, repr=False)
 
     @property
     def n_hits(self) -> int:
@@ -106,16 +107,7 @@ class SolveProblem:
         rig : list of Spotlight, the rig new lights join
         """
         pm, opts = self.prepared, self.options
-        sel = np.arange(self.n_hits)
-        vis = None
-        if opts.visibility == "rays" or (
-            opts.visibility == "auto" and self.backend_problem.effects.shadows
-        ):
-            from .visibility import bin_visibility
-
-            size = min(self.n_hits, VISIBILITY_SAMPLE)
-            sel = np.sort(self.rng.choice(self.n_hits, size=size, replace=False))
-            vis = bin_visibility(pm, self.hit_ids[sel], opts.n_bins)
+        sel, vis = self._bin_visibility()
         ids, signs = self.hit_ids[sel], self.hit_sign[sel]
         c = np.minimum(backend.intensities(LightArrays.from_spotlights(rig, self.frame)), 1.0)
         # a hit vertex weighs by the share of its asked change that ``rig`` still misses: once
@@ -145,6 +137,24 @@ class SolveProblem:
             weights=weights,
             subtractive=opts.subtractive,
         )
+
+    def _bin_visibility(self):
+        """Hit rows the sphere is scored by and their (s, bins) ray-cast visibility (None
+        without rays). Cast once per solve: it does not depend on the rig, and the greedy
+        stage scores the sphere again after each light it keeps."""
+        if self._visibility is None:
+            opts = self.options
+            sel, vis = np.arange(self.n_hits), None
+            if opts.visibility == "rays" or (
+                opts.visibility == "auto" and self.backend_problem.effects.shadows
+            ):
+                from .visibility import bin_visibility
+
+                size = min(self.n_hits, VISIBILITY_SAMPLE)
+                sel = np.sort(self.rng.choice(self.n_hits, size=size, replace=False))
+                vis = bin_visibility(self.prepared, self.hit_ids[sel], opts.n_bins)
+            self._visibility = (sel, vis)
+        return self._visibility
 
     def compliance(self, backend, rig) -> tuple[dict, bool]:
         """Fraction of each stroke's (and pen's) hit vertices that moved as asked.

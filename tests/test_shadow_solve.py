@@ -297,3 +297,40 @@ def test_shadow_aware_beats_shadow_blind_under_the_model(model):
     # the aware model knew what VTK would show; the blind one claimed what VTK did not show
     assert abs(claimed["aware"] - met["aware"]) <= 0.05
     assert claimed["blind"] - met["blind"] >= 0.1
+
+
+def test_bin_visibility_is_cast_once_per_solve(monkeypatch):
+    """The rays of the sphere's visibility do not depend on the rig: every scoring of the
+    sphere in one solve (again after each light the greedy stage keeps, and for fill
+    lights) reuses them."""
+    import crayon_vtk.visibility as visibility
+
+    calls = []
+    real = visibility.bin_visibility
+
+    def counted(*args, **kwargs):
+        calls.append(1)
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(visibility, "bin_visibility", counted)
+    d = cv.LightDesigner(pv.read(mesh_path("pelvis_left_vhf.ply")), seed=0)
+    d.set_dofs(0, position=False, direction=False, intensity=False, cone=False)
+    pm = d.prepared
+    for pen, axis in (("bright", 0), ("dark", 1)):  # two far-apart patches: two new lights
+        tip = pm.points[np.argmax(pm.points[:, axis])]
+        d.paint(
+            np.flatnonzero(np.linalg.norm(pm.points - tip, axis=1) < 0.04 * pm.diagonal), pen=pen
+        )
+    from crayon_vtk.problem import SolveProblem
+
+    scored = []
+    real_score = SolveProblem.score_sphere
+
+    def score(self, *args, **kwargs):
+        scored.append(1)
+        return real_score(self, *args, **kwargs)
+
+    monkeypatch.setattr(SolveProblem, "score_sphere", score)
+    d.solve(visibility="rays")
+    assert len(scored) >= 2  # the sphere was scored again within the solve
+    assert len(calls) == 1
