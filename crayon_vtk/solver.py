@@ -61,10 +61,14 @@ class SolveOptions:
     aim : {"hits", "center"}, default: "hits"
         Where a new light points: the hit vertices that scored its bin (with a cone just
         covering them), or the paper's sphere centre with a 10 degree cone.
-    max_iter : int, default: 60
-        Iterations per optimisation stage.
-    tol : float, default: 3e-6
-        Relative decrease of f at which L-BFGS-B stops (``"fast"``).
+    max_iter : int, default: 120
+        Iterations per L-BFGS-B run (one per softness) or conjugate-gradient stage.
+    tol : float, default: 1e-9
+        Relative decrease of f at which L-BFGS-B stops (``"fast"``; absolute while f < 1).
+        Tight on purpose: a looser test stops at the first iteration that happens to gain
+        little, so where a stage ends, and every stage after it, moved with 1e-7
+        perturbations of the inputs (benchmarks/results/backends.md: 15 of 108 perturbed
+        solves more than 2% off at 3e-6, 1 at 1e-9).
     cg_gtol : float, default: 1e-5
         Gradient norm at which conjugate gradients stop (``"paper"``).
     softness_schedule : tuple of float, default: (0.03, 0.0)
@@ -110,8 +114,8 @@ class SolveOptions:
     spots: str = "soft"
     subtractive: bool = True
     aim: str = "hits"
-    max_iter: int = 60
-    tol: float = 3e-6
+    max_iter: int = 120
+    tol: float = 1e-9
     cg_gtol: float = 1e-5
     softness_schedule: tuple = (0.03, 0.0)
     abs_eps: float = 1e-3
@@ -308,7 +312,9 @@ def minimize_stage(objective: Objective, options: SolveOptions, tick=None):
                 return objective(z, s)
 
             jac = None
-        lbfgs = {"maxiter": options.max_iter, "ftol": options.tol, "gtol": 1e-7}
+        # no stopping test finer than the backend resolves (float32: its line search fails)
+        tol = max(options.tol, getattr(objective.backend, "f_resolution", 0.0))
+        lbfgs = {"maxiter": options.max_iter, "ftol": tol, "gtol": 1e-7}
         if not has_grad:
             # scipy's default 1e-8 step changes a float32 objective by less than it resolves
             lbfgs["eps"] = getattr(objective.backend, "finite_difference_step", 1e-4)

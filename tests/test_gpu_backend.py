@@ -270,6 +270,74 @@ def test_gradient_matches_finite_differences_of_the_gpu_value(gpu, geometry):
         assert (up - down) / (2 * h) == pytest.approx(grad.position[j, k], rel=2e-2, abs=1e-6)
 
 
+def soft_spot_rig(rng, cones_deg) -> LightArrays:
+    """The solver's soft spots (exponent tied to the cone, up to 128) on a 1.2 shell."""
+    from crayon_vtk.spotlight import soft_exponent
+
+    m = len(cones_deg)
+    pos = rng.normal(size=(m, 3))
+    pos *= 1.2 / np.linalg.norm(pos, axis=1, keepdims=True)
+    aim = 0.05 * rng.normal(size=(m, 3)) - pos
+    aim /= np.linalg.norm(aim, axis=1, keepdims=True)
+    exponent = np.array([soft_exponent(c) for c in cones_deg])
+    return LightArrays(
+        pos,
+        aim,
+        np.linspace(0.6, 0.4, m),
+        np.radians(cones_deg),
+        exponent,
+        np.tile([1.0, 0.0, 0.0], (m, 1)),
+        np.ones(m, bool),
+    )
+
+
+@pytest.mark.gl
+def test_high_exponents_keep_float32_digits(gpu, geometry):
+    """Spot exponents near 128 and a specular power of 100 amplify the error of ln(cos) just
+    below 1; the pass takes it from the cross product and a series (cos_power.glsl).
+
+    With ``pow(cd, e)`` this rig measured 7.4e-6 per vertex, 2.4e-8 of noise on a 9e-9
+    change of f and 4.2e-6 on the position gradient (llvmpipe); now 2.3e-7, 1.6e-9, 3.9e-7.
+    The solver's stopping test (tol 1e-9) needs f to resolve such changes.
+    """
+    points, normals = geometry("pelvis_left_vhf.ply")
+    rng = np.random.default_rng(3)
+    problem = make_problem(points, normals, rng, True, True, False)
+    problem.material = Material(ambient=0.1, diffuse=0.7, specular=0.3, specular_power=100.0)
+    lights = soft_spot_rig(rng, [16.75, 25.0, 40.0])
+    assert lights.exponent[0] > 127.0
+    ref = NumpyBackend()
+    ref.set_problem(problem)
+    gpu.set_problem(problem)
+    near = undecidable(problem, lights, 0.0)
+    cn = ref.intensities(lights)
+    assert np.mean(cn > problem.material.ambient + 1e-3) > 0.5
+    assert np.abs(gpu.intensities(lights) - cn)[~near].max() < 1e-6
+    # f along a 2e-6 move of the narrowest light: the pass follows numpy's change
+    step = rng.normal(size=3)
+    step *= 1e-7 / np.linalg.norm(step)
+    changes = []
+    for backend in (gpu, ref):
+        f = [
+            backend.data_terms_and_grad(
+                dataclasses.replace(
+                    lights, position=lights.position + np.outer([1.0, 0.0, 0.0], k * step)
+                ),
+                0.03,
+                1e-3,
+            )[0].sum()
+            for k in range(21)
+        ]
+        changes.append(np.subtract(f, f[0]))
+    assert abs(changes[1][-1]) > 5e-9  # the move changes f by more than the noise allowed
+    assert np.abs(changes[0] - changes[1]).max() < 6e-9
+    want = ref.data_terms_and_grad(lights, 0.03, 1e-3)[1]
+    got = gpu.data_terms_and_grad(lights, 0.03, 1e-3)[1]
+    for field in ("position", "direction", "intensity", "cone"):
+        a, b = getattr(want, field), getattr(got, field)
+        assert np.abs(a - b).max() < 1.5e-6 * np.abs(a).max(), field
+
+
 @pytest.mark.gl
 def test_agrees_on_osmesa_in_a_child_process(real_mesh, tmp_path):
     path = tmp_path / "pelvis.vtp"

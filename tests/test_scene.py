@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 import pyvista as pv
@@ -388,11 +390,16 @@ def test_the_gpu_pass_models_the_scene_s_colours(solved_scene):
     d = solved_scene["designer"]
     problem = d._backend_obj.problem
     rig = LightArrays.from_spotlights(d.lights, d.frame)
+    # a converged solve leaves cone edges on vertices (f has its kinks there): within 1e-5
+    # in cosine float32 cannot decide the hard cut, so those vertices weigh 0 here
+    to = problem.points[:, None, :] - rig.position[None, :, :]
+    cd = np.einsum("nmk,mk->nm", to / np.linalg.norm(to, axis=2, keepdims=True), rig.direction)
+    edge = np.any((np.abs(cd - np.cos(rig.cone)) < 1e-5) & rig.is_spot, axis=1)
+    assert edge.mean() < 0.01
+    problem = dataclasses.replace(problem, weights=np.where(edge, 0.0, problem.weights))
     gpu = GpuBackend()
     try:
-        # float32 pow() through soft spots of exponent up to 128 (the random rigs of
-        # tests/test_gpu_backend.py keep exponents <= 3 and agree to 5e-5)
-        assert_backends_agree(gpu, problem, rig, grad_rel=1e-2)
+        assert_backends_agree(gpu, problem, rig, grad_rel=1e-3)
     finally:
         gpu.close()
     p, _ = three_actor_scene()

@@ -255,13 +255,18 @@ def _frog():
 
 
 @pytest.mark.parametrize(
-    "model",
-    [_frog, lambda: pv.read(mesh_path("skull_ct_headsq_iso1150.ply"))],
+    "model,blind_misses",
+    [(_frog, True), (lambda: pv.read(mesh_path("skull_ct_headsq_iso1150.ply")), False)],
     ids=["frog skeleton", "skull"],
 )
-def test_shadow_aware_beats_shadow_blind_under_the_model(model):
+def test_shadow_aware_beats_shadow_blind_under_the_model(model, blind_misses):
     """A bright stroke on the plate right under the model, where a bone is above every
-    vertex: light reaches it only from the sides or through gaps."""
+    vertex: light reaches it only from the sides or through gaps.
+
+    The aware solve meets it and knows what VTK shows. Under the frog the blind solve's
+    light lands in the bones' shadow (met 0.84 where it claims 1.0); under the skull the
+    converged blind solve finds the side light too (met 1.0; 0.11 with the looser stopping
+    test of SolveOptions.tol 3e-6), so there it is only not better."""
     from crayon_vtk.raycast import first_hits
 
     build = on_a_plate(model())
@@ -293,10 +298,13 @@ def test_shadow_aware_beats_shadow_blind_under_the_model(model):
         met[kind] = float(np.mean(after[stroke] - before[stroke] >= 0.05))
         claimed[kind] = res.compliance["bright"]
     assert met["aware"] >= 0.9
-    assert met["aware"] >= met["blind"] + 0.05
-    # the aware model knew what VTK would show; the blind one claimed what VTK did not show
+    # the aware model knew what VTK would show
     assert abs(claimed["aware"] - met["aware"]) <= 0.05
-    assert claimed["blind"] - met["blind"] >= 0.1
+    if blind_misses:  # the blind one claimed what VTK did not show
+        assert met["aware"] >= met["blind"] + 0.05
+        assert claimed["blind"] - met["blind"] >= 0.1
+    else:
+        assert met["aware"] >= met["blind"]
 
 
 def test_bin_visibility_is_cast_once_per_solve(monkeypatch):

@@ -397,6 +397,10 @@ class GpuBackend(ObjectiveBackend):
 
     name = "gpu"
     has_gradient = True
+    #: float32: a 2e-6 move of a light changes f by 9e-9 and the pass follows numpy's change
+    #: to 1.6e-9 (tests/test_gpu_backend.py); below 1e-8 a decrease drowns in rounding and
+    #: L-BFGS-B's line search fails (20 evaluations wasted per failure) instead of stopping.
+    f_resolution = 1e-8
 
     def __init__(self, render_window=None):
         super().__init__()
@@ -696,12 +700,14 @@ class GpuBackend(ObjectiveBackend):
                 *effects, per_vertex = key[1:]  # specular, cone, attenuation, shadows
                 defines = _defines(Effects(*effects), per_vertex=per_vertex)
                 source = _shader_source("grad_fs.glsl").replace("//CRAYON::Defines", defines)
+                source = source.replace("//CRAYON::CosPower", _shader_source("cos_power.glsl"))
             else:
                 _, spec, cone, att, shadows, per_vertex, intensity, has_base = key
                 defines = _defines(
                     Effects(spec, cone, att, shadows), intensity, has_base, per_vertex=per_vertex
                 )
                 source = _shader_source("shade_fs.glsl").replace("//CRAYON::Defines", defines)
+                source = source.replace("//CRAYON::CosPower", _shader_source("cos_power.glsl"))
             self._passes[key] = _Pass(self.window, source)
         return self._passes[key]
 

@@ -43,6 +43,8 @@ uniform sampler2D u_diffuse_rgb;   // xyz diffuse RGB * luminance weights, w bas
 uniform sampler2D u_specular_rgb;  // xyz specular RGB * luminance weights, w specular power
 uniform vec3 u_chroma[GRAD_LIGHTS];
 #endif
+//CRAYON::CosPower
+
 // this vertex's coefficients, set in main(): the material's, or its own colours'
 vec3 g_kdw;
 vec3 g_ksw;
@@ -88,10 +90,11 @@ void light_grad(int j, vec3 x, vec3 n, vec3 vr, float k, float sh, out vec4 a, o
   {
     float e = u_exp[j];
     float cdp = max(cd, 0.0);
-    float pe = e == 0.0 ? 1.0 : (cdp > 0.0 ? pow(cdp, e) : 0.0);
-    float dpe = (cdp > 0.0 && e != 0.0) ? e * pow(cdp, e - 1.0) : 0.0;
+    float lc = cdp > 0.0 ? log_cos(cdp, one_minus_dot(l, u_dir[j], cdp)) : 0.0;
+    float pe = e == 0.0 ? 1.0 : (cdp > 0.0 ? exp(e * lc) : 0.0);
+    float dpe = (cdp > 0.0 && e != 0.0) ? e * pe / cdp : 0.0;
     // a soft spot's exponent follows its cone: d(cd^e)/d(psi) = cd^e ln(cd) de/dpsi
-    float dpe_dpsi = cdp > 0.0 ? pe * log(cdp) * u_eslope[j] : 0.0;
+    float dpe_dpsi = pe * lc * u_eslope[j];
     float gate;
     if (u_softness > 0.0)
     {
@@ -123,8 +126,8 @@ void light_grad(int j, vec3 x, vec3 n, vec3 vr, float k, float sh, out vec4 a, o
 #ifdef SPECULAR
   rv = dot(l, vr);
   float mrv = max(rv, 1e-5);
-  pw = pow(mrv, power);
-  a3 = rv > 1e-5 ? kI * ks * att * power * pow(mrv, power - 1.0) : 0.0;
+  pw = rv > 1e-5 ? cos_power(l, vr, rv, power) : pow(mrv, power);
+  a3 = rv > 1e-5 ? kI * ks * att * power * pw / rv : 0.0;
 #endif
   float a1 = kI * (kd * ndl + ks * pw) * sh;  // coefficient of d(h s)
   float a2 = kI * kd * att;                   // coefficient of d(N.-L)

@@ -61,10 +61,14 @@ float shadow_of(int j, ivec2 ij)
 }
 #endif
 
+//CRAYON::CosPower
+
 #ifdef CONE
-// shading._spot_factor: gate(cd) * max(cd, 0)^e, with 0^0 = 1 as numpy's where(e == 0).
-float spot_factor(float cd, int j)
+// shading._spot_factor: gate(cd) * max(cd, 0)^e, with 0^0 = 1 as numpy's where(e == 0);
+// cd = l . u_dir[j].
+float spot_factor(vec3 l, int j)
 {
+  float cd = dot(l, u_dir[j]);
   if (u_spot[j] == 0.0)
   {
     return 1.0;
@@ -81,7 +85,7 @@ float spot_factor(float cd, int j)
   }
   float e = u_exp[j];
   // GLSL's pow(0, e) is undefined: spell out the cases.
-  float pe = e == 0.0 ? 1.0 : (cd > 0.0 ? pow(cd, e) : 0.0);
+  float pe = e == 0.0 ? 1.0 : (cd > 0.0 ? cos_power(l, u_dir[j], cd, e) : 0.0);
   return gate * pe;
 }
 #endif
@@ -120,7 +124,7 @@ void main()
     att = 1.0 / (u_att[j].x + u_att[j].y * d + u_att[j].z * d * d);
 #endif
 #ifdef CONE
-    att *= spot_factor(dot(l, u_dir[j]), j);
+    att *= spot_factor(l, j);
 #endif
 #ifdef SHADOWS
     att *= shadow_of(j, ij);
@@ -135,7 +139,8 @@ void main()
 #endif
 #ifdef SPECULAR
       // reflect(L, N) . V == L . reflect(V, N)
-      float sf = att * pow(max(dot(l, vr), 1e-5), power) * u_int[j];
+      float rv = dot(l, vr);
+      float sf = att * (rv > 1e-5 ? cos_power(l, vr, rv, power) : pow(1e-5, power)) * u_int[j];
 #ifdef PER_VERTEX
       specular += sf * dot(ksw.xyz, u_chroma[j]);
 #else
