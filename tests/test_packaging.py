@@ -74,7 +74,9 @@ def test_wheel_contains_every_glsl_source(wheel, symlink_free_clone):
     with zipfile.ZipFile(wheel) as z:
         for name in sources:
             text = z.read(f"crayon_vtk/glsl/{name}").decode()
-            assert text == (glsl / name).read_text() and "void main()" in text
+            assert text == (glsl / name).read_text()
+            # fragment programs have a main; the rest are spliced into them (cos_power.glsl)
+            assert ("void main()" in text) == name.endswith("_fs.glsl"), name
 
 
 def test_wheel_declares_entry_points(wheel):

@@ -107,7 +107,8 @@ def test_stroke_in_a_cast_shadow_is_met_on_vtk_s_shadowed_pixels(shadowed_scene)
     before = luminance(pixels.rgb)
     p = sacrum_beside_pelvis()
     try:
-        d = cv.LightDesigner(p)
+        # numpy named: "auto" follows this machine's measurement, near its margin at this size
+        d = cv.LightDesigner(p, backend="numpy")
         d.set_dofs(0, position=False, direction=False, cone=False, intensity=False)  # keep it
         d.paint(ids, pen="bright")
         res = d.solve()

@@ -51,9 +51,13 @@ _DATA_NAMES = ("u_points", "u_normals", "u_extra", "u_expo", "u_diffuse_rgb", "u
 #: for the value, is 7 of the 8 draw buffers OpenGL 3.2 guarantees.
 GRAD_LIGHTS = 3
 GRAD_TARGETS = 1 + 2 * GRAD_LIGHTS
+#: Each fragment of the gradient pass sums a GRAD_BLOCK x GRAD_BLOCK tile of vertices, so
+#: its seven targets start at half the vertex texture's side: the pyramid's largest 2x2
+#: pass over seven targets (a third of the pass's time on llvmpipe) is not drawn.
+GRAD_BLOCK = 2
 #: The gradient pyramid stops at this side and the host sums its texels in float64: fewer
 #: passes over seven targets, and the last levels of the sum in double precision.
-GRAD_READBACK_SIDE = 16
+GRAD_READBACK_SIDE = 64
 #: Oldest OpenGL with GLSL 1.50, texelFetch, float render targets and 8 draw buffers.
 MIN_GL_VERSION = (3, 2)
 
@@ -517,16 +521,19 @@ class GpuBackend(ObjectiveBackend):
         self._shadow = self._shadow_factors(lights)
         with self._context():
             if not self._buffers.grad_levels:
-                self._buffers.grad_levels = self._create_pyramid(self._buffers.side, GRAD_TARGETS)
+                side = max(self._buffers.side // GRAD_BLOCK, 1)
+                self._buffers.grad_levels = self._create_pyramid(side, GRAD_TARGETS)
                 self._clear_targets()
-            self._shade(lights, softness, intensity=True)
+            fused = m <= GRAD_LIGHTS  # the gradient pass sums c itself: no shading pass
+            if not fused:
+                self._shade(lights, softness, intensity=True)
             levels = self._buffers.grad_levels
             top = next(t for t in levels if t.side <= GRAD_READBACK_SIDE)
             levels = levels[: levels.index(top) + 1]
             texels = top.side * top.side
             for k, start in enumerate(range(0, max(m, 1), GRAD_LIGHTS)):
                 stop = min(start + GRAD_LIGHTS, m)
-                self._grad_pass(lights, start, stop, softness, abs_eps)
+                self._grad_pass(lights, start, stop, softness, abs_eps, fused)
                 self._reduce(levels)
                 out = np.array(
                     [
@@ -544,7 +551,7 @@ class GpuBackend(ObjectiveBackend):
                     grad.cone[start + j] = b[3]
         return sums, grad
 
-    def _grad_pass(self, lights, start, stop, softness, abs_eps) -> None:
+    def _grad_pass(self, lights, start, stop, softness, abs_eps, fused) -> None:
         p = self.problem
         e = p.effects
         key = (
@@ -554,22 +561,27 @@ class GpuBackend(ObjectiveBackend):
             e.attenuation,
             self._shadow is not None,
             self._per_vertex,
+            fused,
         )
         program = self._pass(key).bind()
         target = self._buffers.grad_levels[0]
+        side = self._buffers.side
         program.SetUniformi("u_n", p.n)
-        program.SetUniformi("u_side", target.side)
-        for name, value in self._material_uniforms(ambient=False) + [
+        program.SetUniformi("u_side", side)
+        program.SetUniformi("u_block", side // target.side)
+        for name, value in self._material_uniforms(ambient=fused) + [
             ("u_softness", softness),
             ("u_eps", abs_eps),
         ]:
             program.SetUniformf(name, float(value))
         _set_light_uniforms(program, lights, start, stop, sine=True, chroma=self._per_vertex)
         inputs = dict(zip(_DATA_NAMES[: self._data_count()], self._buffers.data))
-        inputs["u_c"] = self._buffers.levels[0].texture
+        if not fused:
+            inputs["u_c"] = self._buffers.levels[0].texture
         if self._shadow is not None:
             inputs["u_shadow0"] = self._upload_shadow(start, stop, 1)[0]
-        self._draw(key, program, inputs, target, used_rows(p.n, target.side))
+        rows = -(-used_rows(p.n, side) // (side // target.side))
+        self._draw(key, program, inputs, target, rows)
 
     def _require_problem(self) -> Problem:
         if self._closed:
@@ -697,8 +709,9 @@ class GpuBackend(ObjectiveBackend):
                 source = _shader_source("reduce_fs.glsl")
                 source = source.replace("//CRAYON::Defines", f"#define TARGETS {key[1]}")
             elif key[0] == "grad":
-                *effects, per_vertex = key[1:]  # specular, cone, attenuation, shadows
+                *effects, per_vertex, fused = key[1:]  # specular, cone, attenuation, shadows
                 defines = _defines(Effects(*effects), per_vertex=per_vertex)
+                defines += "\n#define FUSED" if fused else ""
                 source = _shader_source("grad_fs.glsl").replace("//CRAYON::Defines", defines)
                 source = source.replace("//CRAYON::CosPower", _shader_source("cos_power.glsl"))
             else:
