@@ -142,11 +142,16 @@ def assert_backends_agree(gpu, problem, rig, *, grad_rel: float, terms_rel: floa
     ref = NumpyBackend()
     ref.set_problem(problem)
     gpu.set_problem(problem)
-    np.testing.assert_allclose(gpu.data_terms(rig), ref.data_terms(rig), rtol=terms_rel)
+    # a group's sum relative to the total: float32 rounds the terms, and a group the rig
+    # leaves nearly untouched (V_other at 6e-5 of a 0.03 total) keeps only their error
+    want_terms = ref.data_terms(rig)
+    np.testing.assert_allclose(
+        gpu.data_terms(rig), want_terms, rtol=terms_rel, atol=terms_rel * want_terms.sum()
+    )
     assert np.abs(gpu.intensities(rig, 0.05) - ref.intensities(rig, 0.05)).max() < 1e-4
     want, want_grad = ref.data_terms_and_grad(rig, 0.05, 1e-3)
     got, got_grad = gpu.data_terms_and_grad(rig, 0.05, 1e-3)
-    np.testing.assert_allclose(got, want, rtol=terms_rel, atol=0)
+    np.testing.assert_allclose(got, want, rtol=terms_rel, atol=terms_rel * want.sum())
     for field in ("position", "direction", "intensity", "cone"):
         a, b = getattr(want_grad, field), getattr(got_grad, field)
         assert np.abs(a - b).max() <= grad_rel * max(np.abs(a).max(), 1e-12), field
