@@ -90,12 +90,10 @@ class SolveOptions:
         by default direction and cone move too, which darkens a stroke by re-aiming the key
         light with half the change elsewhere (measured on the pelvis: mean far-field change
         0.038 instead of 0.076). ``("position", "intensity")`` is the paper's stage 1.
-    exposure_gain : float, default: 30.0
+    exposure_gain : float, default: 20.0
         Over-exposure penalty: a V_other vertex pushed above max(1, its current intensity)
         adds ``exposure_gain * (c - cap)`` to its retain term (VTK clamps at 1, so the shading
-        there is lost). 0 is the paper's objective. Converged stages (``tol``) use the trade
-        more fully than the loose stopping test did: at 20 the worst new saturation of the
-        look benchmark rose from 3.9% to 5.1% (a skull), at 30 it is 4.8%.
+        there is lost). 0 is the paper's objective.
     min_gain : float, default: 5e-4
         A new light is kept only when it lowers f by at least this.
     max_deletions_in_a_row : int, default: 2
@@ -125,7 +123,7 @@ class SolveOptions:
     falloff: float = 0.05
     max_lights: int | None = None
     prune_intensity: float = 0.01
-    exposure_gain: float = 30.0
+    exposure_gain: float = 20.0
     stage1_dofs: tuple = DOF_KINDS
     min_gain: float = 5e-4
     max_deletions_in_a_row: int = 2
