@@ -299,6 +299,8 @@ def minimize_stage(objective: Objective, options: SolveOptions, tick=None):
     x = x0
     bounds = params.bounds()
     has_grad = getattr(objective.backend, "has_gradient", False)
+    # no stopping test finer than the backend resolves (float32 keeps iterating on noise)
+    tol = max(options.tol, getattr(objective.backend, "f_resolution", 0.0))
     for softness in options.softness_schedule:
         if has_grad:
 
@@ -312,8 +314,6 @@ def minimize_stage(objective: Objective, options: SolveOptions, tick=None):
                 return objective(z, s)
 
             jac = None
-        # no stopping test finer than the backend resolves (float32: its line search fails)
-        tol = max(options.tol, getattr(objective.backend, "f_resolution", 0.0))
         lbfgs = {"maxiter": options.max_iter, "ftol": tol, "gtol": 1e-7}
         if not has_grad:
             # scipy's default 1e-8 step changes a float32 objective by less than it resolves

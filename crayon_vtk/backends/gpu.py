@@ -402,8 +402,9 @@ class GpuBackend(ObjectiveBackend):
     name = "gpu"
     has_gradient = True
     #: float32: a 2e-6 move of a light changes f by 9e-9 and the pass follows numpy's change
-    #: to 1.6e-9 (tests/test_gpu_backend.py); below 1e-8 a decrease drowns in rounding and
-    #: L-BFGS-B's line search fails (20 evaluations wasted per failure) instead of stopping.
+    #: to 1.6e-9 (tests/test_gpu_backend.py), but its gradient never reaches numpy's
+    #: projected-gradient stop, so without a floor it iterates on where numpy has stopped
+    #: (test_gpu_solve's pelvis: 206 evaluations against numpy's 149; 148 at 1e-8).
     f_resolution = 1e-8
 
     def __init__(self, render_window=None):
@@ -566,9 +567,10 @@ class GpuBackend(ObjectiveBackend):
         program = self._pass(key).bind()
         target = self._buffers.grad_levels[0]
         side = self._buffers.side
+        block = side // target.side  # vertex texels summed per output texel, per axis
         program.SetUniformi("u_n", p.n)
         program.SetUniformi("u_side", side)
-        program.SetUniformi("u_block", side // target.side)
+        program.SetUniformi("u_block", block)
         for name, value in self._material_uniforms(ambient=fused) + [
             ("u_softness", softness),
             ("u_eps", abs_eps),
@@ -580,8 +582,7 @@ class GpuBackend(ObjectiveBackend):
             inputs["u_c"] = self._buffers.levels[0].texture
         if self._shadow is not None:
             inputs["u_shadow0"] = self._upload_shadow(start, stop, 1)[0]
-        rows = -(-used_rows(p.n, side) // (side // target.side))
-        self._draw(key, program, inputs, target, rows)
+        self._draw(key, program, inputs, target, -(-used_rows(p.n, side) // block))
 
     def _require_problem(self) -> Problem:
         if self._closed:
@@ -713,14 +714,14 @@ class GpuBackend(ObjectiveBackend):
                 defines = _defines(Effects(*effects), per_vertex=per_vertex)
                 defines += "\n#define FUSED" if fused else ""
                 source = _shader_source("grad_fs.glsl").replace("//CRAYON::Defines", defines)
-                source = source.replace("//CRAYON::CosPower", _shader_source("cos_power.glsl"))
             else:
                 _, spec, cone, att, shadows, per_vertex, intensity, has_base = key
                 defines = _defines(
                     Effects(spec, cone, att, shadows), intensity, has_base, per_vertex=per_vertex
                 )
                 source = _shader_source("shade_fs.glsl").replace("//CRAYON::Defines", defines)
-                source = source.replace("//CRAYON::CosPower", _shader_source("cos_power.glsl"))
+            # the shared cosine powers, spliced where a pass asks for them
+            source = source.replace("//CRAYON::CosPower", _shader_source("cos_power.glsl"))
             self._passes[key] = _Pass(self.window, source)
         return self._passes[key]
 
