@@ -726,6 +726,28 @@ def test_minimize_stage_decreases_f_and_returns_the_best_point(method):
     assert len(x) == 0 and f == pytest.approx(empty(x))
 
 
+def test_minimize_stage_stops_no_finer_than_the_backend_resolves():
+    """A backend's ``f_resolution`` floors L-BFGS-B's stopping test (the float32 GPU pass
+    declares 1e-8): a coarse floor stops sooner, and never below the floor's own f."""
+    from crayon_vtk.backends.numpy_backend import NumpyBackend
+
+    class Coarse(NumpyBackend):
+        f_resolution = 1e-3
+
+    backend, _ = moved_key_problem()
+    coarse = Coarse()
+    coarse.set_problem(backend.problem)
+    evaluations = {}
+    for b in (backend, coarse):
+        obj = Objective(b, RigParameters([KEY], FRAME, [{"intensity", "position"}]))
+        e0 = b.evaluations
+        _, f = cv.solver.minimize_stage(obj, SolveOptions())
+        evaluations[b is coarse] = (b.evaluations - e0, f)
+    (fine_evals, fine_f), (coarse_evals, coarse_f) = evaluations[False], evaluations[True]
+    assert coarse_evals < fine_evals
+    assert fine_f <= coarse_f < fine_f + 0.05
+
+
 @pytest.mark.parametrize(
     "field,value",
     [
