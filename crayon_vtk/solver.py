@@ -257,6 +257,55 @@ def paper_gradient(fun, x, f0, step):
     return g
 
 
+#: Iterations a backend's stall test looks back over (see :class:`StallStop`).
+STALL_WINDOW = 3
+
+
+class StallStop:
+    """L-BFGS-B callback that stops a stage once ``window`` iterations together lowered f
+    by less than ``window * resolution``: progress has stalled at what the backend resolves.
+
+    A backend with a resolution (the float32 GPU pass: ``f_resolution``) needs a stop
+    coarser than SolveOptions.tol, or it iterates on its own rounding. Testing one
+    iteration against the resolution (scipy's ``ftol``) stops in flat, curved valleys
+    where single steps gain little but many still add up: on sacrum_5k s4 the GPU's first
+    stage ended at f 0.1570 where numpy's went on to 0.1546, and the harness's GPU solves
+    took a median 245 evaluations against numpy's 293 (benchmarks/results/backends.md).
+
+    Parameters
+    ----------
+    resolution : float, smallest decrease of f the backend resolves
+    window : int, iterations looked back over
+    tick : callable or None, called first after every iteration (progress; may raise)
+
+    Examples
+    --------
+    >>> stop = StallStop(1e-3, window=2)
+    >>> for f in (1.0, 0.9, 0.8999, 0.8998):
+    ...     try:
+    ...         stop.record(f)
+    ...     except StopIteration:
+    ...         print("stalled at", f)
+    stalled at 0.8998
+    """
+
+    def __init__(self, resolution: float, window: int = STALL_WINDOW, tick=None):
+        self.resolution, self.window, self.tick = resolution, window, tick
+        self.history: list[float] = []
+
+    def record(self, f: float) -> None:
+        """Note one iteration's f; raises StopIteration once progress has stalled."""
+        self.history.append(f)
+        h, w = self.history, self.window
+        if len(h) > w and h[-w - 1] - h[-1] < w * self.resolution:
+            raise StopIteration
+
+    def __call__(self, intermediate_result) -> None:
+        if self.tick is not None:
+            self.tick()
+        self.record(float(intermediate_result.fun))
+
+
 def minimize_stage(objective: Objective, options: SolveOptions, tick=None):
     """Minimise f over the enabled DOFs; returns ``(x, f_exact)`` of the best point seen.
 
@@ -299,8 +348,7 @@ def minimize_stage(objective: Objective, options: SolveOptions, tick=None):
     x = x0
     bounds = params.bounds()
     has_grad = getattr(objective.backend, "has_gradient", False)
-    # no stopping test finer than the backend resolves (float32 keeps iterating on noise)
-    tol = max(options.tol, getattr(objective.backend, "f_resolution", 0.0))
+    resolution = getattr(objective.backend, "f_resolution", 0.0)
     for softness in options.softness_schedule:
         if has_grad:
 
@@ -314,12 +362,14 @@ def minimize_stage(objective: Objective, options: SolveOptions, tick=None):
                 return objective(z, s)
 
             jac = None
-        lbfgs = {"maxiter": options.max_iter, "ftol": tol, "gtol": 1e-7}
+        lbfgs = {"maxiter": options.max_iter, "ftol": options.tol, "gtol": 1e-7}
         if not has_grad:
             # scipy's default 1e-8 step changes a float32 objective by less than it resolves
             lbfgs["eps"] = getattr(objective.backend, "finite_difference_step", 1e-4)
+        # no stop finer than the backend resolves (float32 keeps iterating on its rounding)
+        stop = StallStop(resolution, tick=tick) if resolution > options.tol else callback
         res = optimize.minimize(
-            fun, x, jac=jac, method="L-BFGS-B", bounds=bounds, options=lbfgs, callback=callback
+            fun, x, jac=jac, method="L-BFGS-B", bounds=bounds, options=lbfgs, callback=stop
         )
         x = np.clip(res.x, [b[0] for b in bounds], [b[1] for b in bounds])
         consider(x, objective(x))

@@ -726,9 +726,22 @@ def test_minimize_stage_decreases_f_and_returns_the_best_point(method):
     assert len(x) == 0 and f == pytest.approx(empty(x))
 
 
+def test_stall_stop_waits_for_a_window_of_small_steps():
+    """One iteration gaining less than the resolution does not stop a stage (flat valleys
+    take such steps on the way down); three in a row do."""
+    stop = cv.solver.StallStop(1e-3, window=3)
+    for f in (1.0, 0.9995, 0.8, 0.7995, 0.7994, 0.6):  # small steps between big ones
+        stop.record(f)
+    for f in (0.5999, 0.5998):
+        stop.record(f)
+    with pytest.raises(StopIteration):
+        stop.record(0.5997)  # 0.6 -> 0.5997 over three iterations: less than 3e-3
+    assert cv.solver.StallStop(1e-3).window == cv.solver.STALL_WINDOW == 3
+
+
 def test_minimize_stage_stops_no_finer_than_the_backend_resolves():
-    """A backend's ``f_resolution`` floors L-BFGS-B's stopping test (the float32 GPU pass
-    declares 1e-8): a coarse floor stops sooner, and never below the floor's own f."""
+    """A backend's ``f_resolution`` coarsens the stage's stop (the float32 GPU pass
+    declares 1e-8): a coarse resolution stops sooner, and never below the fine stop's f."""
     from crayon_vtk.backends.numpy_backend import NumpyBackend
 
     class Coarse(NumpyBackend):

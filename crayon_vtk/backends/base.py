@@ -70,8 +70,9 @@ class ObjectiveBackend:
     name = "base"
     #: Whether :meth:`data_terms_and_grad` is available (analytic gradients).
     has_gradient = False
-    #: Smallest decrease of f (absolute while f < 1) this backend resolves; the solver's
-    #: stopping test never asks for less (float64: none).
+    #: Smallest decrease of f (absolute while f < 1) this backend resolves; a stage stops
+    #: once a few iterations together gain less (:class:`crayon_vtk.solver.StallStop`;
+    #: float64: none).
     f_resolution = 0.0
 
     def __init__(self):

@@ -403,8 +403,10 @@ class GpuBackend(ObjectiveBackend):
     has_gradient = True
     #: float32: a 2e-6 move of a light changes f by 9e-9 and the pass follows numpy's change
     #: to 1.6e-9 (tests/test_gpu_backend.py), but its gradient never reaches numpy's
-    #: projected-gradient stop, so without a floor it iterates on where numpy has stopped
-    #: (test_gpu_solve's pelvis: 206 evaluations against numpy's 149; 148 at 1e-8).
+    #: projected-gradient stop, so a stage stops once 3 iterations gain less than 3e-8
+    #: (solver.StallStop). What that costs: test_gpu_solve's pelvis takes 206 evaluations
+    #: against numpy's 149 (its last line search fails on rounding); the harness's median
+    #: GPU/numpy evaluation ratio is 0.99.
     f_resolution = 1e-8
 
     def __init__(self, render_window=None):
