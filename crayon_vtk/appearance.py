@@ -100,6 +100,32 @@ class Appearance:
         """(n,) luminance of the terms no designed light changes (ambient + emission)."""
         return (self.ambient + self.emission) @ np.asarray(LUMINANCE_WEIGHTS)
 
+    def clip_luminance(self) -> np.ndarray:
+        """(n,) luminance at which VTK starts clipping the vertex's colour.
+
+        VTK clamps each channel at 1, so on a coloured surface the brightest channel clips
+        before the luminance reaches 1 (red clips at 0.955 below): the diffuse light is
+        raised, white, until the first channel of ``ambient + emission + diffuse * x``
+        reaches 1. 1 on a white surface; the base luminance where a channel already clips.
+
+        Examples
+        --------
+        >>> from crayon_vtk import Material
+        >>> a = Appearance.uniform(Material(), 2)
+        >>> a.clip_luminance().round(6).tolist()
+        [1.0, 1.0]
+        >>> cream = replace(a, diffuse=0.9 * np.array([[1.0, 0.95, 0.8]] * 2))
+        >>> cream.clip_luminance().round(3).tolist()
+        [0.955, 0.955]
+        """
+        w = np.asarray(LUMINANCE_WEIGHTS)
+        base = self.ambient + self.emission
+        with np.errstate(divide="ignore", invalid="ignore"):
+            room = np.where(self.diffuse > 0, (1.0 - base) / self.diffuse, np.inf)
+        x = np.clip(room.min(axis=1), 0.0, None)
+        x = np.where(np.isfinite(x), x, 0.0)  # a black surface: no light reaches a channel
+        return base @ w + x * (self.diffuse @ w)
+
     def light_coefficients(self, chroma) -> tuple[np.ndarray, np.ndarray]:
         """Diffuse and specular coefficients (n, m) of lights of colour ``chroma`` (m, 3).
 

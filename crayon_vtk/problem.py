@@ -281,10 +281,12 @@ def build_problem(
         ]
     )
     groups = np.concatenate([np.zeros(len(hit_ids), int), np.ones(len(other), int)])
-    # Over-exposure outside the strokes: VTK clamps at 1, so pushing a vertex of V_other past
-    # max(1, its current intensity) loses its shading; it costs exposure_gain times more.
+    # Over-exposure outside the strokes: VTK clamps each channel at 1, so pushing a vertex of
+    # V_other past max(clip, its current intensity) loses its shading; it costs
+    # exposure_gain times more. clip is 1 on a white surface, less on a coloured one.
     gain = np.concatenate([np.zeros(len(hit_ids)), np.full(len(other), options.exposure_gain)])
-    cap = np.maximum(1.0, np.asarray(current, float)[ids])
+    clip = material.take(ids).clip_luminance() if isinstance(material, Appearance) else 1.0
+    cap = np.maximum(clip, np.asarray(current, float)[ids])
     backend_problem = Problem(
         frame.to_local(pm.points[ids]),
         pm.normals[ids],

@@ -58,7 +58,8 @@ def build_target(
     A hit vertex moves by ``(base_step + k_gain * k_v) * sqrt(strength)`` (retraced strokes
     ask for more, with diminishing returns), clipped to [0, 1]. A vertex within ``falloff``
     (fraction of the bounding-box diagonal) of a hit vertex moves by its nearest hit's
-    change times ``(1 - (d / r)^2)^2``, so the field varies gradually (paper 4.1).
+    change times ``(1 - (d / r)^2)^2``, so the field varies gradually (paper 4.1); on a
+    scene's :attr:`PreparedMesh.part` only over the painted part.
     Vertices painted both bright and dark are conflicts: reported, and left unchanged rather
     than averaged. ``albedo`` (n,), the luminance of each vertex's surface colour, scales
     the step (floored at :data:`MIN_ALBEDO`): a stroke asks a dark-coloured region for the
@@ -82,11 +83,20 @@ def build_target(
         from scipy.spatial import cKDTree
 
         radius = falloff * prepared.diagonal
-        tree = cKDTree(prepared.points[hit] - prepared.center)
-        dist, nearest = tree.query(prepared.points - prepared.center, distance_upper_bound=radius)
-        near = np.isfinite(dist) & (signed == 0) & ~both
-        wgt = (1.0 - (dist[near] / radius) ** 2) ** 2
-        target[near] = np.clip(current[near] + wgt * delta[hit][nearest[near]], 0.0, 1.0)
+        # the field falls off over the painted part only: a stroke on one actor of a scene
+        # does not ask the plate under it to be brighter (one mesh is one part)
+        part = getattr(prepared, "part", np.zeros(prepared.n_points, dtype=np.int64))
+        points = prepared.points - prepared.center
+        for index in np.unique(part[hit]):
+            hits_here = hit[part[hit] == index]
+            rows = np.flatnonzero((part == index) & (signed == 0) & ~both)
+            dist, nearest = cKDTree(points[hits_here]).query(
+                points[rows], distance_upper_bound=radius
+            )
+            ok = np.isfinite(dist)
+            rows, dist, nearest = rows[ok], dist[ok], nearest[ok]
+            wgt = (1.0 - (dist / radius) ** 2) ** 2
+            target[rows] = np.clip(current[rows] + wgt * delta[hits_here[nearest]], 0.0, 1.0)
 
     edges = prepared.edges
     adjacent = int(

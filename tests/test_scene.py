@@ -308,6 +308,57 @@ def test_dark_coloured_region_asks_for_what_its_colour_shows():
     np.testing.assert_allclose(tinted.requested[5:10], MIN_ALBEDO * white.requested[5:10])
 
 
+def test_target_falls_off_over_the_painted_part_only():
+    """A stroke on one actor raises the target of its own neighbours, not of the plate
+    beside it (the scene demo's plate washed out under a stroke on the skeleton)."""
+    sphere = pv.Sphere(center=(0, 0, 0.55), radius=0.5, theta_resolution=40)
+    plate = pv.Plane(center=(0, 0, 0), i_resolution=40, j_resolution=40)
+    pm = cv.PreparedMesh.from_parts([sphere, plate])
+    on_sphere = np.flatnonzero(pm.part == 0)
+    low = on_sphere[np.argsort(pm.points[on_sphere, 2])[:5]]  # the sphere's lowest vertices
+    current = np.full(pm.n_points, 0.5)
+    strokes = [cv.strokes.stroke_from_ids(low, "bright", 1.0, pm.n_points)]
+    field = build_target(current, strokes, pm, falloff=0.1)
+    radius = 0.1 * pm.diagonal
+    near = np.linalg.norm(pm.points[:, None] - pm.points[low][None], axis=2).min(1) < radius
+    near[low] = False
+    assert np.count_nonzero(near & (pm.part == 1)) > 10  # the plate is within the radius
+    assert np.all(field.target[near & (pm.part == 1)] == 0.5)
+    raised = field.target[near & (pm.part == 0)] > 0.5
+    assert raised.mean() > 0.9  # the sphere's own neighbours still fall off
+
+
+def test_exposure_cap_is_where_a_colour_channel_clips():
+    """VTK clamps each channel: the over-exposure penalty starts where a coloured vertex's
+    brightest channel reaches 1 (below a luminance of 1), and at 1 on a white one."""
+    from crayon_vtk.appearance import Appearance
+    from crayon_vtk.problem import build_problem
+
+    d = cv.LightDesigner(pv.Sphere())
+    d.paint(range(10), pen="bright")
+    n = d.prepared.n_points
+    white = Appearance.uniform(cv.Material(), n)
+    red = dataclasses.replace(white, diffuse=np.tile([0.9, 0.2, 0.2], (n, 1)))
+    caps = {}
+    for name, material in (("white", white), ("red", red)):
+        sp = build_problem(
+            d.prepared,
+            d.frame,
+            strokes=d.pending_strokes,
+            current=np.full(n, 0.3),
+            material=material,
+            eye=d.eye,
+            effects=d.effects(),
+            options=cv.SolveOptions(),
+            rng=np.random.default_rng(0),
+        )
+        caps[name] = sp.backend_problem.exposure_cap[sp.n_hits :]
+    d.close()
+    np.testing.assert_allclose(caps["white"], 1.0)
+    # red clips at x = 0.9 / 0.9: luminance 0.1 + 0.9 * 0.2126 + 0.2 * (0.7152 + 0.0722)
+    np.testing.assert_allclose(caps["red"], 0.1 + 0.9 * 0.2126 + 0.2 * 0.7874)
+
+
 def _add_volume(p):
     grid = pv.ImageData(dimensions=(4, 4, 4))
     grid["v"] = np.arange(64, dtype=float)
