@@ -71,10 +71,13 @@ def _swatch(rgb) -> QtGui.QIcon:
 if _QT_ERROR is None:
 
     class LightsPanel(QtWidgets.QScrollArea):
-        """Dock content: one box per light with its parameters and four DOF check boxes.
+        """Dock content: one box per light with its parameters and four DOF check boxes,
+        then the scene's kept lights (a light kit's headlight and camera lights), which
+        light the picture but which the solver does not move.
 
         ``dof_boxes[i][name]`` is the check box of DOF ``name`` of light ``i``; toggling one
         calls ``on_dofs(i, {name: bool, ...})`` with all four switches of that light.
+        ``fixed_labels[k]`` describes kept light ``k``.
         """
 
         def __init__(self, on_dofs, on_highlight=None, parent=None):
@@ -84,16 +87,18 @@ if _QT_ERROR is None:
             self.setWidgetResizable(True)
             self.dof_boxes: list[dict] = []
             self.labels: list = []
-            self._rebuild([], lambda i: {})
+            self.fixed_labels: list = []
+            self._rebuild([], lambda i: {}, ())
 
-        def show_lights(self, lights, dofs_of) -> None:
-            """Show ``lights`` (Spotlights); ``dofs_of(i)`` gives light ``i``'s DOF switches."""
-            self._rebuild(lights, dofs_of)
+        def show_lights(self, lights, dofs_of, fixed=()) -> None:
+            """Show ``lights`` (Spotlights); ``dofs_of(i)`` gives light ``i``'s DOF switches;
+            ``fixed`` (FixedLights) are the kept lights, listed below them."""
+            self._rebuild(lights, dofs_of, fixed)
 
-        def _rebuild(self, lights, dofs_of) -> None:
+        def _rebuild(self, lights, dofs_of, fixed) -> None:
             body = QtWidgets.QWidget()
             layout = QtWidgets.QVBoxLayout(body)
-            self.dof_boxes, self.labels = [], []
+            self.dof_boxes, self.labels, self.fixed_labels = [], [], []
             mono = QtGui.QFontDatabase.systemFont(QtGui.QFontDatabase.SystemFont.FixedFont)
             for i, light in enumerate(lights):
                 box = QtWidgets.QGroupBox(f"Light {i + 1}")
@@ -121,6 +126,16 @@ if _QT_ERROR is None:
                 self.labels.append(label)
             if not lights:
                 layout.addWidget(QtWidgets.QLabel("no lights"))
+            if fixed:
+                box = QtWidgets.QGroupBox(f"Kept lights ({len(fixed)})")
+                box.setToolTip("lights of the scene that the solver does not move")
+                inner = QtWidgets.QVBoxLayout(box)
+                for light in fixed:
+                    label = QtWidgets.QLabel(self.describe_fixed(light))
+                    label.setFont(mono)
+                    inner.addWidget(label)
+                    self.fixed_labels.append(label)
+                layout.addWidget(box)
             layout.addStretch(1)
             self.setWidget(body)
             self.setMinimumWidth(
@@ -135,6 +150,16 @@ if _QT_ERROR is None:
                 f"pos {p[0]:.3g}, {p[1]:.3g}, {p[2]:.3g}\n"
                 f"dir {d[0]:+.2f}, {d[1]:+.2f}, {d[2]:+.2f}"
             )
+
+        @staticmethod
+        def describe_fixed(light) -> str:
+            """One line for a kept light: what it follows, its intensity (and where a scene
+            light sits)."""
+            text = f"{light.kind:<9s} I {light.intensity:.2f}"
+            if light.kind == "scene":
+                p = light.position
+                text += f"  pos {p[0]:.3g}, {p[1]:.3g}, {p[2]:.3g}"
+            return text
 
         def _changed(self, index: int) -> None:
             self._on_dofs(
@@ -506,7 +531,7 @@ if _QT_ERROR is None:
                     self.brush.blockSignals(False)
             if event in ("designer", "lights"):
                 d = c.designer
-                self.lights_panel.show_lights(d.lights, d.dofs)
+                self.lights_panel.show_lights(d.lights, d.dofs, d.fixed_lights)
                 shadows = self.actions.get("shadows")
                 if shadows is not None and shadows.isChecked() != d.shadows:
                     shadows.blockSignals(True)

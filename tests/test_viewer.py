@@ -409,6 +409,12 @@ def test_viewer_opens_several_meshes_as_one_scene(xvfb_display, qtbot, tmp_path)
         assert len(win.parts_panel.rows) == 2
         assert sorted(set(d.mesh["crayon_part"].tolist())) == [0, 1]
         n_both = d.mesh.n_points
+        # the panel lists the scene's kept lights (the plotter's light kit) below the rig
+        kinds = sorted(f.kind for f in d.fixed_lights)
+        assert kinds == ["camera"] * 4 + ["headlight"]
+        texts = [label.text() for label in win.lights_panel.fixed_labels]
+        assert sorted(t.split()[0] for t in texts) == kinds
+        assert len(win.lights_panel.dof_boxes) == len(d.lights)
         # colour: the actor and the design's model change, the lights stay
         lights = d.lights + d.fixed_lights
         win.set_part_color(0, (1.0, 0.0, 0.0))
