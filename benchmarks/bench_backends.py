@@ -23,7 +23,7 @@ from pathlib import Path
 
 import numpy as np
 
-from crayon_vtk.backends import AUTO_MARGIN, NumpyBackend
+from crayon_vtk.backends import AUTO_MARGIN, NumpyBackend, size_class
 from crayon_vtk.backends.base import Problem
 from crayon_vtk.material import Material
 from crayon_vtk.shading import Effects, LightArrays
@@ -559,15 +559,17 @@ def report(rows, small_rows, solves, sweep, device, harness=(), terrain=(), auto
     ]
     if auto:
         lines += [
-            '- `make_backend("auto", n)` times value+grad of both once per size class '
-            "(`crayon_vtk.backends.measure`, 3 lights) and takes the GPU where numpy is "
-            f"{AUTO_MARGIN}x slower or more; here:",
+            '- `make_backend("auto", n)` times value+grad of both once per size class, at '
+            "the class's smallest problem (`crayon_vtk.backends.measure` at `timed_size`, "
+            f"3 lights, no specular) and takes the GPU where numpy is {AUTO_MARGIN}x slower "
+            "or more; here:",
             "",
-            "| size class | numpy value+grad ms | GPU value+grad ms | auto picks |",
-            "|---:|---:|---:|---|",
+            "| size class | timed at | numpy value+grad ms | GPU value+grad ms | auto picks |",
+            "|---:|---:|---:|---:|---|",
         ]
         lines += [
-            f"| {a['n']:,} | {_ms(a['numpy_s'])} | {_ms(a['gpu_s'])} | {a['choice']} |"
+            f"| {size_class(a['n']):,} | {a['n']:,} | {_ms(a['numpy_s'])} | {_ms(a['gpu_s'])} "
+            f"| {a['choice']} |"
             for a in auto
         ]
     return "\n".join(lines) + "\n"
@@ -603,7 +605,7 @@ def main(argv=None) -> int:
     args = ap.parse_args(argv)
 
     import crayon_vtk as cv
-    from crayon_vtk.backends import measure, size_class
+    from crayon_vtk.backends import measure, timed_size
     from crayon_vtk.backends.gpu import GpuBackend, gl_version
 
     gpu = GpuBackend()
@@ -617,7 +619,7 @@ def main(argv=None) -> int:
             "(value+grad)",
             flush=True,
         )
-    auto = [measure(size_class(n), gpu) for n in CROSSOVER_SIZES + list(args.sizes)]
+    auto = [measure(timed_size(size_class(n)), gpu) for n in CROSSOVER_SIZES + list(args.sizes)]
     gpu.close()
     solves, sweep, harness, terrain = {}, [], [], []
     if not args.no_solve:

@@ -25,6 +25,8 @@ log = logging.getLogger("crayon_vtk")
 BACKEND_NAMES = ("numpy", "gpu", "auto")
 #: Lights of the rig "auto" times: one gradient pass, like most stages of a solve.
 AUTO_LIGHTS = 3
+#: Bumped when what "auto" times changes, so older measurements are not reused.
+AUTO_CACHE_VERSION = 2
 #: Timed value-and-gradient evaluations per backend (interleaved; medians compared): at
 #: least AUTO_REPEATS, more for small problems until AUTO_BUDGET_S seconds are spent.
 AUTO_REPEATS = 5
@@ -85,7 +87,24 @@ def cache_file() -> Path:
 
 
 def _machine() -> str:
-    return f"{platform.node()}|{platform.machine()}|{os.cpu_count()} cpus"
+    """This machine's key in the cache file (with the measurement's version)."""
+    return f"{platform.node()}|{platform.machine()}|{os.cpu_count()} cpus|v{AUTO_CACHE_VERSION}"
+
+
+def timed_size(size: int) -> int:
+    """The problem size "auto" times for size class ``size``: the class's smallest.
+
+    The GPU pass costs about the same at every size of a class while numpy's cost grows
+    with the vertices, so the smallest size is where the GPU is least ahead; a GPU choice
+    made there holds for the whole class. (Timed at the class's top, a 2,394-vertex pelvis
+    solve took the GPU, 0.59 s against numpy's 0.41 s.)
+
+    Examples
+    --------
+    >>> [timed_size(s) for s in (256, 512, 4096)]
+    [256, 257, 2049]
+    """
+    return size if size <= 256 else size // 2 + 1
 
 
 def _read_cache() -> dict:
@@ -105,7 +124,9 @@ def _write_cache(entries: dict) -> None:
 
 
 def _timing_problem(n: int) -> tuple[Problem, object]:
-    """``n`` vertices on a sphere with specular and cones, and a rig of AUTO_LIGHTS spots."""
+    """``n`` vertices on a sphere with cones and no specular (the default material: numpy's
+    specular term would make it 1.5x dearer, and a scene without one would then take the GPU
+    where numpy is faster), and a rig of AUTO_LIGHTS spots."""
     from ..material import Material
     from ..shading import Effects, LightArrays
 
@@ -121,9 +142,9 @@ def _timing_problem(n: int) -> tuple[Problem, object]:
         rng.uniform(size=n),
         np.full(n, 1.0 / n),
         groups,
-        Material(ambient=0.1, diffuse=0.7, specular=0.3, specular_power=15.0),
+        Material(ambient=0.1, diffuse=0.9),
         np.array([1.2, 1.0, 0.9]),
-        Effects(specular=True, cone=True, attenuation=False),
+        Effects(specular=False, cone=True, attenuation=False),
     )
     m = AUTO_LIGHTS
     pos = rng.normal(size=(m, 3))
@@ -141,7 +162,8 @@ def _timing_problem(n: int) -> tuple[Problem, object]:
 
 
 def measure(n: int, gpu: ObjectiveBackend, repeats: int = AUTO_REPEATS) -> dict:
-    """Median seconds of one value-and-gradient evaluation at ``n`` vertices on each backend.
+    """Median seconds of one value-and-gradient evaluation at ``n`` vertices on each backend
+    (``auto_choice`` passes :func:`timed_size` of the class).
 
     The two backends are timed alternately, so a load change on a shared machine affects
     both; ``repeats`` at least, more while under :data:`AUTO_BUDGET_S` seconds. ``gpu``
@@ -206,7 +228,7 @@ def auto_choice(n_vertices: int, render_window=None) -> tuple[str, dict, Objecti
             _AUTO_CACHE[size] = record  # no context now: none later in this process either
             return "numpy", record, None
     if record is None:
-        record = dict(measure(size, gpu), source="measured")
+        record = dict(measure(timed_size(size), gpu), source="measured")
         entries = _read_cache()
         entries.setdefault(_machine(), {})[str(size)] = {
             k: v for k, v in record.items() if k != "source"
