@@ -605,6 +605,28 @@ def test_auto_measures_once_per_size_class_and_logs_why(gpu, auto_cache, caplog,
 
 
 @pytest.mark.gl
+def test_auto_times_the_smallest_problem_of_the_class(gpu, auto_cache, monkeypatch):
+    """A class's choice is timed where the GPU is least ahead: its smallest problem, on the
+    default (specular-free) material; a measurement of an older kind is not reused."""
+    timed = []
+    real = backends.measure
+
+    def spy(n, gpu_backend, *args, **kwargs):
+        timed.append(n)
+        problem, _ = backends._timing_problem(n)
+        assert not problem.effects.specular
+        return real(n, gpu_backend, *args, **kwargs)
+
+    monkeypatch.setattr(backends, "measure", spy)
+    old = {"n": 4096, "numpy_s": 9.0, "gpu_s": 1.0, "choice": "gpu"}
+    key = backends._machine().rsplit("|v", 1)[0]  # the unversioned key of the older cache
+    auto_cache.parent.mkdir(parents=True, exist_ok=True)
+    auto_cache.write_text(json.dumps({key: {"4096": old}}))
+    make_backend("auto", 3000).close()
+    assert timed == [2049] == [backends.timed_size(4096)]
+
+
+@pytest.mark.gl
 def test_auto_follows_the_measurement_not_the_size(gpu, auto_cache, monkeypatch, caplog):
     _store(auto_cache, 256, numpy_s=2e-3, gpu_s=1e-3)  # tiny problem, GPU measured 2x faster
     with caplog.at_level(logging.INFO, logger="crayon_vtk"):
