@@ -155,10 +155,10 @@ if _QT_ERROR is None:
         def describe_fixed(light) -> str:
             """One line for a kept light: what it follows, its intensity (and where a scene
             light sits)."""
-            text = f"{light.kind:<9s} I {light.intensity:.2f}"
+            text = f"{light.kind:<9s} I {light.intensity:.3f}"
             if light.kind == "scene":
                 p = light.position
-                text += f"  pos {p[0]:.3g}, {p[1]:.3g}, {p[2]:.3g}"
+                text += f"\n  pos {p[0]:.3g}, {p[1]:.3g}, {p[2]:.3g}"
             return text
 
         def _changed(self, index: int) -> None:
