@@ -85,7 +85,7 @@ def build_target(
         radius = falloff * prepared.diagonal
         # the field falls off over the painted part only: a stroke on one actor of a scene
         # does not ask the plate under it to be brighter (one mesh is one part)
-        part = getattr(prepared, "part", np.zeros(prepared.n_points, dtype=np.int64))
+        part = prepared.part
         points = prepared.points - prepared.center
         for index in np.unique(part[hit]):
             hits_here = hit[part[hit] == index]

@@ -153,8 +153,8 @@ if _QT_ERROR is None:
 
         @staticmethod
         def describe_fixed(light) -> str:
-            """One line for a kept light: what it follows, its intensity (and where a scene
-            light sits)."""
+            """A kept light: what it follows and its intensity; a scene light's position
+            on a second line."""
             text = f"{light.kind:<9s} I {light.intensity:.3f}"
             if light.kind == "scene":
                 p = light.position

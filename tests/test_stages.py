@@ -96,6 +96,7 @@ def line_mesh(n=101, k=None):
         diagonal=1.0,
         edges=edges,
         k=np.full(n, 0.1) if k is None else k,
+        part=np.zeros(n, dtype=np.int64),  # one surface
     )
 
 
