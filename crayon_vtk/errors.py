@@ -43,3 +43,7 @@ class SolveCancelled(SolveError):
 
 class InvalidPictureError(CrayonError):
     """A reference picture is unreadable, of the wrong size, non-finite or shows no model."""
+
+
+class InvalidOptionError(InvalidArgumentError):
+    """A solve option is unknown, of the wrong type or outside its allowed range."""
