@@ -579,12 +579,21 @@ class LightDesigner:
         Transactional: if the solve raises, or ends with a degenerate rig (non-finite values,
         no improvement of f), :attr:`lights`, the history and the pending strokes are left
         exactly as they were and :attr:`SolveResult.warnings` (or the error) says why.
+        With ``max_lights`` below the current number of lights the merge is a hard limit:
+        its best rig is kept even when f rises, and the rise is in the warnings.
 
         Parameters
         ----------
         progress : callable (stage: str, fraction: float), optional
         **options
             Fields of :class:`SolveOptions` (``method="fast" | "paper"``, ``threshold``, ...).
+
+        Raises
+        ------
+        InvalidOptionError
+            An unknown option or a bad value (named), before anything changes.
+        SolveError
+            Nothing to solve, or no valid rig (see :func:`crayon_vtk.solver.staged_solve`).
 
         Examples
         --------
@@ -595,12 +604,7 @@ class LightDesigner:
         >>> res.accepted and len(d.lights) >= 1
         True
         """
-        unknown = set(options) - set(SolveOptions.__dataclass_fields__)
-        if unknown:
-            raise InvalidArgumentError(
-                f"unknown solve option(s) {sorted(unknown)}; see SolveOptions"
-            )
-        opts = SolveOptions(**{"spots": self.spots, **options})
+        opts = self.solve_options(**options)
         if not self.pending_strokes:
             raise SolveError("nothing to solve: paint or stroke first")
         strokes = list(self.pending_strokes)
@@ -620,6 +624,18 @@ class LightDesigner:
             raise
         self.last_result = result
         return result
+
+    def solve_options(self, **options) -> SolveOptions:
+        """The :class:`SolveOptions` a :meth:`solve` with ``options`` runs with (the
+        designer's ``spots`` unless given); changes nothing.
+
+        Raises
+        ------
+        InvalidOptionError
+            An unknown name or a bad value, named
+            (:func:`~crayon_vtk.solver.validate_options`).
+        """
+        return SolveOptions.from_options({"spots": self.spots, **options})
 
     def _solve(self, strokes, opts: SolveOptions, progress) -> SolveResult:
         t0 = time.perf_counter()
@@ -673,7 +689,9 @@ class LightDesigner:
         if not finite or not np.isfinite(out.f):
             accepted = False
             warnings.append("rejected: the solve produced non-finite values; lights unchanged")
-        elif not out.f < out.history[0] - 1e-12 and opts.max_lights is None:
+        elif not out.f < out.history[0] - 1e-12 and not self._over_limit(opts):
+            # a rig already within max_lights is judged like any solve; one above it must
+            # shrink (the hard limit), so its best merge is kept with the rise in warnings
             accepted = False
             warnings.append("rejected: f did not decrease; lights unchanged")
         result = SolveResult(
@@ -705,6 +723,10 @@ class LightDesigner:
             self.pending_strokes = []
         result.seconds = time.perf_counter() - t0
         return result
+
+    def _over_limit(self, opts: SolveOptions) -> bool:
+        """Whether the current rig has more lights than ``opts.max_lights`` allows."""
+        return opts.max_lights is not None and len(self._lights) > opts.max_lights
 
     def _backend(self, n_vertices: int):
         # "auto" decides again when the problem outgrows the numpy choice made for a smaller one
@@ -796,7 +818,10 @@ class LightDesigner:
         **solve_options
             :class:`SolveOptions` fields for every round (default: two new lights in the
             first round, one later, ``max_lights=4``); ``tone="none"`` takes the picture as
-            this renderer's.
+            this renderer's. Checked before anything changes (:meth:`solve_options`).
+
+        Pending strokes are set aside during the match and pending again afterwards,
+        whatever its outcome (as :meth:`repeat_last` keeps them).
 
         Returns
         -------
@@ -808,6 +833,8 @@ class LightDesigner:
         InvalidPictureError
             Wrong size, NaN/Inf, out-of-range values, an unreadable file, or background where
             the model is; nothing is painted then.
+        InvalidOptionError
+            An unknown or bad solve option, named; the designer is unchanged.
         """
         from .match import match_image
 

@@ -535,6 +535,12 @@ def match_image(
     **solve_options
         Fields of :class:`crayon_vtk.solver.SolveOptions` for every round's solve. By default
         a round may add one light (two in the first) and the rig is merged down to four.
+        Checked first (:meth:`LightDesigner.solve_options`): an unknown or bad option
+        raises :class:`~crayon_vtk.errors.InvalidOptionError` with the designer unchanged.
+
+    The designer's pending strokes are set aside while the rounds paint and solve, and are
+    pending again afterwards, whatever the outcome (as :meth:`LightDesigner.repeat_last`
+    keeps them): the match never solves them nor throws them away.
 
     Returns
     -------
@@ -572,8 +578,22 @@ def match_image(
         raise InvalidArgumentError(
             f"window_size must be (width, height), got {window_size!r}"
         ) from None
-    report = progress or (lambda stage, fraction: None)
     camera = _as_camera(camera)
+    for r in (0, 1):  # refused by name before anything changes
+        designer.solve_options(**_options(r, solve_options))
+    # the user's own pending strokes wait: the rounds paint and solve the picture's only
+    saved = list(designer.pending_strokes)
+    designer.clear_strokes()
+    try:
+        return _match(designer, picture, camera, (w, h), rounds, progress, tone, solve_options, t0)
+    finally:
+        designer.pending_strokes = saved
+
+
+def _match(designer, picture, camera, size, rounds, progress, tone, solve_options, t0):
+    """:func:`match_image` once its arguments are checked and the pending strokes put by."""
+    w, h = size
+    report = progress or (lambda stage, fraction: None)
     image = read_picture(picture)
     report("reading the picture", 0.0)
     samples = sample_picture(designer.prepared, image, camera=camera, window_size=(w, h))

@@ -565,6 +565,8 @@ class CrayonComponent:
             raise InvalidArgumentError(f"what must be 'solve' or 'repeat', got {what!r}")
         if self.solving:
             raise InvalidArgumentError("a solve is already running")
+        # bad options are refused here, before the busy state (not on the solve's thread)
+        d.solve_options(**{k: v for k, v in options.items() if k != "progress"})
         self._drag = None
         self._marks.clear_trail()
         self.solving = True

@@ -9,6 +9,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .errors import InvalidOptionError, SolveError
 from .objective import DOF_KINDS, PAPER_WEIGHTS, Objective, RigParameters
 from .spotlight import SPOT_STYLES
 
@@ -18,6 +19,15 @@ METHODS = ("fast", "paper")
 @dataclass
 class SolveOptions:
     """Knobs of a solve (the paper's values where it gives one).
+
+    Every field is checked when the options are made (:func:`validate_options`): a wrong
+    type (a bool is not an int), NaN, inf or a value out of range raises
+    :class:`~crayon_vtk.errors.InvalidOptionError` naming the option, the value and the
+    allowed range; :meth:`from_options` also refuses unknown names. The sizes are bounded
+    so that memory stays bounded: ``max_new_lights`` <= 20, ``n_bins`` in [6, 20000],
+    ``n_other`` and ``max_hits`` in [1, 200000], ``max_iter`` in [1, 10000], and the sphere
+    scoring's ``(max_hits + n_other) * n_bins`` cells at most 2.5e7 (64 bytes each at its
+    peak: 1.6 GB).
 
     Attributes
     ----------
@@ -82,7 +92,8 @@ class SolveOptions:
         Radius of the target field's falloff around the hits, as a fraction of the
         bounding-box diagonal (paper 4.1).
     max_lights : int or None, default: None
-        Merge the rig down to this many lights after the solve (paper 5.3).
+        Merge the rig down to this many lights after the solve (paper 5.3), in [1, 100]: a
+        hard limit (see :func:`merge_lights` and :func:`merge_to_max_lights`).
     prune_intensity : float, default: 0.01
         Lights the solve dims below this are removed when that does not raise f.
     stage1_dofs : tuple of str, default: all of ``DOF_KINDS``
@@ -129,59 +140,159 @@ class SolveOptions:
     max_deletions_in_a_row: int = 2
 
     def __post_init__(self):
-        from .errors import InvalidArgumentError
+        validate_options(self)
 
-        if self.method not in METHODS:
-            raise InvalidArgumentError(f"method must be one of {METHODS}, got {self.method!r}")
-        if self.visibility not in ("auto", "off", "rays"):
-            raise InvalidArgumentError(
-                f"visibility must be 'auto', 'off' or 'rays', got {self.visibility!r}"
+    @classmethod
+    def from_options(cls, options: dict) -> SolveOptions:
+        """SolveOptions from a dict of option names, refusing unknown names by name.
+
+        Raises
+        ------
+        InvalidOptionError
+            For a name that is not a field, or a value :func:`validate_options` refuses.
+        """
+        unknown = sorted(set(options) - set(cls.__dataclass_fields__))
+        if unknown:
+            raise InvalidOptionError(
+                f"unknown solve option(s) {unknown}; see SolveOptions for the names"
             )
-        if self.spots not in SPOT_STYLES:
-            raise InvalidArgumentError(f"spots must be one of {SPOT_STYLES}, got {self.spots!r}")
-        if self.aim not in ("hits", "center"):
-            raise InvalidArgumentError(f"aim must be 'hits' or 'center', got {self.aim!r}")
-        for name in (
-            "max_new_lights",
-            "n_bins",
-            "n_other",
-            "max_iter",
-            "max_hits",
-            "max_deletions_in_a_row",
-        ):
-            v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < 0:
-                raise InvalidArgumentError(f"{name} must be a non-negative integer, got {v!r}")
-        if (
-            not isinstance(self.min_gain, (int, float))
-            or not np.isfinite(self.min_gain)
-            or self.min_gain < 0
-        ):
-            raise InvalidArgumentError(
-                f"min_gain must be a finite number >= 0, got {self.min_gain!r}"
-            )
-        if not set(self.stage1_dofs) <= set(DOF_KINDS):
-            raise InvalidArgumentError(
-                f"stage1_dofs must be drawn from {DOF_KINDS}, got {self.stage1_dofs!r}"
-            )
-        if self.max_hits < 1:
-            raise InvalidArgumentError(f"max_hits must be >= 1, got {self.max_hits}")
-        if self.n_bins < 6:
-            raise InvalidArgumentError(f"n_bins must be >= 6, got {self.n_bins}")
-        for name in (
-            "threshold",
-            "compliance_floor",
-            "compliance_margin",
-            "tol",
-            "cg_gtol",
-            "abs_eps",
-            "fd_step",
-            "falloff",
-            "exposure_gain",
-        ):
-            v = getattr(self, name)
-            if not isinstance(v, (int, float)) or not np.isfinite(v) or v < 0:
-                raise InvalidArgumentError(f"{name} must be a finite number >= 0, got {v!r}")
+        return cls(**options)
+
+
+# -- validation of SolveOptions -----------------------------------------------------------
+#: The sphere of lights is scored on (scored vertices x bins) float64 arrays, at most
+#: ``max_hits + n_other`` vertices: measured 64 bytes per cell at the peak (tracemalloc of
+#: LightSphere.score). Capped at 2.5e7 cells, 1.6 GB (the defaults: 1.6e6 cells, 0.1 GB).
+SPHERE_CELLS_MAX = 25_000_000
+#: Allowed ranges ``(low, high)`` of the integer options (bools refused). The sizes keep
+#: memory bounded: the numpy pass holds about 40 float64 values per (vertex, light), so
+#: 400,000 vertices (max_hits + n_other) and 5 + 20 lights stay near 3 GB, and each new light
+#: (max_new_lights) or iteration (max_iter) only adds time.
+INT_RANGES = {
+    "max_new_lights": (0, 20),
+    "n_bins": (6, 20_000),
+    "n_other": (1, 200_000),
+    "max_hits": (1, 200_000),
+    "max_iter": (1, 10_000),
+    "max_deletions_in_a_row": (1, 100),
+}
+#: Allowed ranges ``(low, high, low_open)`` of the real options (finite; bools refused).
+REAL_RANGES = {
+    "threshold": (0.0, 1e6, False),
+    "compliance_floor": (0.0, 1.0, False),
+    "compliance_margin": (0.0, 1.0, False),
+    "retain_tolerance": (0.0, 1e6, True),
+    "tol": (0.0, 1.0, False),
+    "cg_gtol": (0.0, 1e6, False),
+    "abs_eps": (0.0, 1.0, True),
+    "fd_step": (0.0, 1.0, True),
+    "falloff": (0.0, 1.0, False),
+    "prune_intensity": (0.0, 100.0, False),
+    "exposure_gain": (0.0, 1e6, False),
+    "min_gain": (0.0, 1e6, False),
+}
+#: Allowed values of the choice options.
+CHOICES = {
+    "method": METHODS,
+    "visibility": ("auto", "off", "rays"),
+    "spots": SPOT_STYLES,
+    "aim": ("hits", "center"),
+}
+#: max_lights: None (no merge) or an integer in this range.
+MAX_LIGHTS_RANGE = (1, 100)
+#: softness_schedule: 1 to this many widths, each in [0, 1] (cosine units).
+MAX_SOFTNESS_RUNS = 8
+
+
+def _refuse(name: str, allowed: str, value) -> InvalidOptionError:
+    return InvalidOptionError(f"{name} must be {allowed}, got {value!r}")
+
+
+def check_int(name: str, value, low: int, high: int) -> int:
+    """``value`` as an int in [low, high]; a bool, float or string is refused by name."""
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, np.integer)):
+        raise _refuse(name, f"an integer in [{low}, {high}]", value)
+    if not low <= value <= high:
+        raise _refuse(name, f"an integer in [{low}, {high}]", value)
+    return int(value)
+
+
+def check_real(name: str, value, low: float, high: float, low_open: bool = False) -> float:
+    """``value`` as a finite float in [low, high] (``(low, high]`` when ``low_open``)."""
+    allowed = f"a finite number in {'(' if low_open else '['}{low:g}, {high:g}]"
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, float, np.number)):
+        raise _refuse(name, allowed, value)
+    v = float(value)
+    if not np.isfinite(v) or v > high or v < low or (low_open and v == low):
+        raise _refuse(name, allowed, value)
+    return v
+
+
+def _check_schedule(value) -> tuple:
+    name, allowed = (
+        "softness_schedule",
+        (f"a tuple of 1 to {MAX_SOFTNESS_RUNS} finite widths in [0, 1]"),
+    )
+    if not isinstance(value, (tuple, list)) or not 1 <= len(value) <= MAX_SOFTNESS_RUNS:
+        raise _refuse(name, allowed, value)
+    return tuple(check_real(f"{name}[{i}]", v, 0.0, 1.0) for i, v in enumerate(value))
+
+
+def _check_dofs(value) -> tuple:
+    allowed = f"a tuple of distinct names from {DOF_KINDS}"
+    if not isinstance(value, (tuple, list)):
+        raise _refuse("stage1_dofs", allowed, value)
+    if any(not isinstance(k, str) or k not in DOF_KINDS for k in value) or len(set(value)) < len(
+        value
+    ):
+        raise _refuse("stage1_dofs", allowed, value)
+    return tuple(value)
+
+
+def _sphere_cells(options) -> int:
+    """Cells of the sphere scoring's largest array: scored vertices x bins."""
+    from .light_sphere import equal_area_bins
+
+    return (options.max_hits + options.n_other) * len(equal_area_bins(options.n_bins))
+
+
+def validate_options(options) -> None:
+    """Check every field of ``options`` (a :class:`SolveOptions`), normalising in place.
+
+    Allowed values: :data:`CHOICES`, :data:`INT_RANGES`, :data:`REAL_RANGES`,
+    :data:`MAX_LIGHTS_RANGE`, ``subtractive`` a bool, ``softness_schedule`` 1 to
+    :data:`MAX_SOFTNESS_RUNS` widths in [0, 1], ``stage1_dofs`` distinct names of
+    ``DOF_KINDS``, and ``(max_hits + n_other) * bins`` at most :data:`SPHERE_CELLS_MAX`.
+
+    Raises
+    ------
+    InvalidOptionError
+        Naming the option, the bad value and what is allowed.
+    """
+    for name, choices in CHOICES.items():
+        value = getattr(options, name)
+        if not isinstance(value, str) or value not in choices:
+            raise _refuse(name, f"one of {choices}", value)
+    for name, (low, high) in INT_RANGES.items():
+        setattr(options, name, check_int(name, getattr(options, name), low, high))
+    for name, (low, high, low_open) in REAL_RANGES.items():
+        setattr(options, name, check_real(name, getattr(options, name), low, high, low_open))
+    if not isinstance(options.subtractive, (bool, np.bool_)):
+        raise _refuse("subtractive", "True or False", options.subtractive)
+    options.subtractive = bool(options.subtractive)
+    if options.max_lights is not None:
+        low, high = MAX_LIGHTS_RANGE
+        options.max_lights = check_int("max_lights", options.max_lights, low, high)
+    options.softness_schedule = _check_schedule(options.softness_schedule)
+    options.stage1_dofs = _check_dofs(options.stage1_dofs)
+    cells = _sphere_cells(options)
+    if cells > SPHERE_CELLS_MAX:
+        raise InvalidOptionError(
+            f"n_bins={options.n_bins} with max_hits + n_other = "
+            f"{options.max_hits + options.n_other} scores {cells:,} (vertex, bin) cells, "
+            f"more than {SPHERE_CELLS_MAX:,} (about 64 bytes each): lower n_bins, "
+            "max_hits or n_other"
+        )
 
 
 @dataclass
@@ -691,19 +802,8 @@ def staged_solve(
     warnings = []
     if options.max_lights is not None and len(best.lights) > options.max_lights:
         n_before = len(best.lights)
-        merged = merge_lights(
-            best.lights, options.max_lights, radius=problem.prepared.sphere_radius
-        )
-        dofs = [_all_dofs() for _ in merged]
-        # the merged rig is refined with every DOF: merging alone moves the lights off the
-        # strokes they were made for
-        refined, f_merged, evals, seconds = run.minimize(merged, [set(DOF_KINDS)] * len(merged))
-        run.stages.append(
-            StageReport("refine merged lights", run.f(merged), f_merged, evals, seconds, True)
-        )
-        best = Candidate(refined, dofs, f_merged, best.added, best.success, best.path)
-        removed += n_before - len(merged)
-        warnings.append(f"merged {n_before} lights into {len(merged)} (max_lights)")
+        best = merge_to_max_lights(run, best, warnings)
+        removed += n_before - len(best.lights)
     comp, success = run.judge(best.lights, best.f)
     if best.f < options.threshold and not success:
         warnings.append(
@@ -728,14 +828,134 @@ def staged_solve(
     )
 
 
+def merge_to_max_lights(run: _Solve, best: Candidate, warnings: list) -> Candidate:
+    """The merge stage (paper 5.3): ``best`` merged down to ``max_lights``, then refined
+    with every DOF (merging alone moves the lights off the strokes they were made for).
+
+    ``max_lights`` is a hard limit: the better of the merged and the refined rig is kept
+    even when its f is above ``best``'s, and the rise is reported in ``warnings``. A rig
+    with a non-finite light or one farther from the centre than :func:`light_reach` allows
+    is never kept; when neither is valid the solve fails.
+
+    Raises
+    ------
+    SolveError
+        When no merged rig is finite and within the reach (the lights are left unchanged).
+    """
+    center, reach = run.problem.prepared.center, light_reach(run.problem.prepared, best.lights)
+    n_before, limit = len(best.lights), run.options.max_lights
+    merged = merge_lights(best.lights, limit, radius=run.problem.prepared.sphere_radius)
+    f_merged = run.f(merged)
+    refined, f_refined, evals, seconds = run.minimize(merged, [set(DOF_KINDS)] * len(merged))
+    valid = [
+        (f, rig)
+        for f, rig in ((f_refined, refined), (f_merged, merged))
+        if np.isfinite(f) and within_reach(rig, center, reach)
+    ]
+    if not valid:
+        run.stages.append(
+            StageReport("refine merged lights", f_merged, f_refined, evals, seconds, False)
+        )
+        raise SolveError(
+            f"merging {n_before} lights into {len(merged)} (max_lights={limit}) gave no "
+            f"finite rig within {reach / run.problem.prepared.diagonal:.3g} diagonals of "
+            "the centre; lights unchanged"
+        )
+    f, rig = min(valid, key=lambda v: v[0])
+    note = "" if rig is refined else "kept the merged lights: refining raised f or left reach"
+    run.stages.append(
+        StageReport("refine merged lights", f_merged, f_refined, evals, seconds, True, note)
+    )
+    warnings.append(f"merged {n_before} lights into {len(rig)} (max_lights)")
+    if f > best.f + PRUNE_TOLERANCE:
+        warnings.append(
+            f"merging to max_lights={limit} raised f from {best.f:.4f} to {f:.4f} "
+            "(max_lights is a hard limit: the best merge is kept)"
+        )
+    dofs = [_all_dofs() for _ in rig]
+    return Candidate(rig, dofs, f, best.added, best.success, best.path)
+
+
+#: Relative slack of :func:`within_reach` (rounding of a light moved on its sphere).
+REACH_SLACK = 1e-6
+
+
+def light_reach(prepared, lights) -> float:
+    """How far from the centre a light may sit after a merge: the sphere of lights' radius,
+    or the farthest of ``lights`` when one of them is farther (a user's light)."""
+    dist = [np.linalg.norm(np.subtract(s.position, prepared.center)) for s in lights]
+    return float(max([prepared.sphere_radius, *dist]))
+
+
+def within_reach(lights, center, reach: float) -> bool:
+    """Whether every light is finite and at most ``reach`` from ``center``."""
+    for s in lights:
+        values = np.r_[s.position, s.focal_point, s.intensity, s.cone_angle, s.exponent]
+        if not np.all(np.isfinite(values)):
+            return False
+        if np.linalg.norm(np.subtract(s.position, center)) > reach * (1 + REACH_SLACK):
+            return False
+    return True
+
+
+def _closest_same_sign_pair(lights, radius: float):
+    """Indices (i, j) of the two lights of one sign (additive or subtractive) closest in
+    ``|p_i - p_j| / radius + (1 - a_i . a_j)``, or None when no two share a sign."""
+    best, pair = np.inf, None
+    for i in range(len(lights)):
+        for j in range(i + 1, len(lights)):
+            if lights[i].is_subtractive != lights[j].is_subtractive:
+                continue
+            a, b = lights[i].direction, lights[j].direction
+            gap = np.linalg.norm(np.subtract(lights[i].position, lights[j].position))
+            d = gap / radius + (1 - a @ b)
+            if d < best:
+                best, pair = d, (i, j)
+    return pair
+
+
+def merge_pair(A, B):
+    """One light in place of two of the same sign.
+
+    Weights ``|I_A| / (|I_A| + |I_B|)`` (equal for two dark lights): the position and the
+    focal distance are convex combinations, the direction the normalised weighted mean of
+    the two (A's where they cancel), so the light stays between the two. The intensities
+    add (clipped to the Spotlight range), the cone covers both, a soft pair stays soft.
+    """
+    from .spotlight import MAX_INTENSITY, soft_exponent
+
+    total = abs(A.intensity) + abs(B.intensity)
+    wa = abs(A.intensity) / total if total > 0 else 0.5
+    pos = wa * np.asarray(A.position, float) + (1 - wa) * np.asarray(B.position, float)
+    aim = wa * A.direction + (1 - wa) * B.direction
+    norm = np.linalg.norm(aim)
+    aim = aim / norm if norm > 1e-9 else A.direction
+    reach_a = np.linalg.norm(np.subtract(A.focal_point, A.position))
+    reach_b = np.linalg.norm(np.subtract(B.focal_point, B.position))
+    focal = pos + max(wa * reach_a + (1 - wa) * reach_b, 1e-9) * aim
+    cone = max(A.cone_angle, B.cone_angle)
+    return A.replace(
+        position=pos,
+        focal_point=focal,
+        intensity=float(np.clip(A.intensity + B.intensity, -MAX_INTENSITY, MAX_INTENSITY)),
+        cone_angle=cone,
+        # a soft pair stays soft: the exponent follows the merged cone
+        exponent=soft_exponent(cone) if A.is_soft or B.is_soft else A.exponent,
+    )
+
+
 def merge_lights(lights, max_lights: int, *, radius: float):
     """Cluster lights down to ``max_lights`` (paper 5.3).
 
-    Repeatedly merges the two lights closest in ``|p_i - p_j| / radius + (1 - a_i . a_j)``
-    (position distance relative to the sphere of lights' radius plus the angle between their
-    directions: both dimensionless, so the same lights merge at any scale or offset). The
-    merged light sits between them (intensity-weighted), aims between them, sums their
-    intensities and covers both cones.
+    Repeatedly merges the two lights of one sign closest in ``|p_i - p_j| / radius +
+    (1 - a_i . a_j)`` (position distance relative to the sphere of lights' radius plus the
+    angle between their directions: both dimensionless, so the same lights merge at any
+    scale or offset) by :func:`merge_pair`: the merged light lies between them.
+
+    Lights of opposite signs are never merged: an additive and a subtractive light cancel
+    in one (their intensities sum to about 0, and an intensity-weighted position then lies
+    far outside both). When only lights of different signs are left above ``max_lights``,
+    the weakest (smallest ``|intensity|``) is removed instead.
 
     Parameters
     ----------
@@ -745,7 +965,7 @@ def merge_lights(lights, max_lights: int, *, radius: float):
 
     Returns
     -------
-    list of Spotlight
+    list of Spotlight, ``min(len(lights), max(1, max_lights))`` of them
 
     Examples
     --------
@@ -756,34 +976,21 @@ def merge_lights(lights, max_lights: int, *, radius: float):
     ...        Spotlight(position=(5, 0, 0), intensity=0.4)]
     >>> [round(s.intensity, 2) for s in merge_lights(rig, 2, radius=5.0)]
     [0.4, 0.5]
+    >>> dark = rig[0].replace(intensity=-0.3)  # opposite signs: the weaker is removed
+    >>> [round(s.intensity, 2) for s in merge_lights([rig[2], dark], 1, radius=5.0)]
+    [0.4]
     """
-    from .spotlight import MAX_INTENSITY, soft_exponent
-
     lights = list(lights)
     while len(lights) > max(1, max_lights):
-        best, pair = np.inf, None
-        for i in range(len(lights)):
-            for j in range(i + 1, len(lights)):
-                a, b = lights[i].direction, lights[j].direction
-                gap = np.linalg.norm(np.subtract(lights[i].position, lights[j].position))
-                d = gap / radius + (1 - a @ b)
-                if d < best:
-                    best, pair = d, (i, j)
-        i, j = pair
-        A, B = lights[i], lights[j]
-        wa = A.intensity / max(A.intensity + B.intensity, 1e-12)
-        pos = wa * np.asarray(A.position) + (1 - wa) * np.asarray(B.position)
-        focal = wa * np.asarray(A.focal_point) + (1 - wa) * np.asarray(B.focal_point)
-        if np.allclose(pos, focal):
-            focal = pos + A.direction
-        cone = max(A.cone_angle, B.cone_angle)
-        merged = A.replace(
-            position=pos,
-            focal_point=focal,
-            intensity=min(A.intensity + B.intensity, MAX_INTENSITY),
-            cone_angle=cone,
-            # a soft pair stays soft: the exponent follows the merged cone
-            exponent=soft_exponent(cone) if A.is_soft or B.is_soft else A.exponent,
-        )
+        pair = _closest_same_sign_pair(lights, radius)
+        if pair is None:
+            # the weakest goes; of two equally strong, the subtractive one (the key light stays)
+            weakest = min(
+                range(len(lights)),
+                key=lambda k: (abs(lights[k].intensity), not lights[k].is_subtractive),
+            )
+            del lights[weakest]
+            continue
+        merged = merge_pair(lights[pair[0]], lights[pair[1]])
         lights = [s for k, s in enumerate(lights) if k not in pair] + [merged]
     return lights

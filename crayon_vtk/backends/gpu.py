@@ -33,7 +33,7 @@ from vtkmodules.vtkRenderingOpenGL2 import (
 )
 
 from ..appearance import Appearance
-from ..errors import BackendUnavailableError, InvalidArgumentError
+from ..errors import BackendUnavailableError, InvalidArgumentError, InvalidLightError
 from ..shading import Effects, LightArrays, LightGradient
 from ..spotlight import LUMINANCE_WEIGHTS
 from .base import ObjectiveBackend, Problem
@@ -64,6 +64,52 @@ MIN_GL_VERSION = (3, 2)
 _FLOAT = VTK_FLOAT
 _GL_SCISSOR_TEST = 0x0C11
 _GL_COLOR_BUFFER_BIT = 0x00004000
+
+
+#: Largest |coordinate| (frame units) of a light the float32 pass takes: a squared distance
+#: beyond 1e36 overflows float32 (3.4e38) to inf, and the shading to NaN.
+MAX_LIGHT_COORDINATE = 1e18
+
+
+def check_lights(lights: LightArrays) -> None:
+    """Refuse, by name, light parameters the float32 pass cannot shade (it would give NaN).
+
+    Raises
+    ------
+    InvalidLightError
+        A non-finite position, direction, intensity, cone, exponent, attenuation or colour,
+        or a position beyond :data:`MAX_LIGHT_COORDINATE`, naming the light and the field.
+    """
+    fields = {
+        "position": lights.position,
+        "direction": lights.direction,
+        "intensity": lights.intensity,
+        "cone": lights.cone,
+        "exponent": lights.exponent,
+        "attenuation": lights.attenuation,
+        "exponent_slope": lights.exponent_slope,
+        "chroma": lights.chroma,
+    }
+    for name, values in fields.items():
+        values = np.asarray(values, dtype=float).reshape(lights.m, -1)
+        bad = np.flatnonzero(~np.all(np.isfinite(values), axis=1))
+        if len(bad):
+            raise InvalidLightError(
+                f"GPU pass: light {int(bad[0])} has a non-finite {name} {values[bad[0]].tolist()}"
+            )
+    far = (
+        np.flatnonzero(
+            np.abs(np.asarray(lights.position, float)).max(axis=1, initial=0.0)
+            > MAX_LIGHT_COORDINATE
+        )
+        if lights.m
+        else []
+    )
+    if len(far):
+        raise InvalidLightError(
+            f"GPU pass: light {int(far[0])} at {lights.position[far[0]].tolist()} lies beyond "
+            f"{MAX_LIGHT_COORDINATE:g} frame units, past what float32 shading resolves"
+        )
 
 
 def _shader_source(name: str) -> str:
@@ -480,6 +526,7 @@ class GpuBackend(ObjectiveBackend):
     # -- evaluation ------------------------------------------------------------------------
     def data_terms(self, lights: LightArrays, softness: float = 0.0) -> np.ndarray:
         """(2,) float: ``sum w |seen(c, t) - t|`` over group 0 (hit) and group 1 (other)."""
+        check_lights(lights)
         self.evaluations += 1
         if self._require_problem().n == 0:
             return np.zeros(2)
@@ -493,6 +540,7 @@ class GpuBackend(ObjectiveBackend):
 
     def intensities(self, lights: LightArrays, softness: float = 0.0) -> np.ndarray:
         """(n,) float unclamped intensities of the problem's vertices (float32 precision)."""
+        check_lights(lights)
         n = self._require_problem().n
         if n == 0:
             return np.zeros(0)
@@ -514,6 +562,7 @@ class GpuBackend(ObjectiveBackend):
         grad : LightGradient
             Of ``sums.sum()``: position, direction (m, 3), intensity, cone (m,).
         """
+        check_lights(lights)
         self.evaluations += 1
         m = lights.m
         grad = LightGradient(np.zeros((m, 3)), np.zeros((m, 3)), np.zeros(m), np.zeros(m))
