@@ -4,16 +4,17 @@ from __future__ import annotations
 
 import json
 import math
-import os
 from pathlib import Path
 
 from .errors import CrayonError, LightFileError
+from .safe_io import atomic_write, read_regular
 from .spotlight import Spotlight
 
 FORMAT = "crayon-vtk-lights"
 VERSION = 1
 #: A lights file larger than this is refused unread (a rig is a few hundred bytes a light).
 MAX_FILE_BYTES = 1 << 20
+#: Most spotlights, and most fixed lights, a file holds: save and load share the limit.
 MAX_LIGHTS = 64
 _LIGHT_KEYS = {
     "position",
@@ -38,7 +39,17 @@ def lights_to_json(lights, material=None, extra: dict | None = None) -> str:
 
 
 def save_lights(path, lights, material=None, *, fixed_lights=()) -> Path:
-    """Write ``lights`` to ``path`` atomically (a temporary file renamed into place).
+    """Write ``lights`` to ``path`` atomically (:func:`crayon_vtk.safe_io.atomic_write`).
+
+    The text is checked as :func:`load_lights` and :func:`load_fixed_lights` check it before
+    anything is written, so a saved file always loads.
+
+    Raises
+    ------
+    LightFileError
+        For a rig the loaders would refuse (more than :data:`MAX_LIGHTS` spotlights or fixed
+        lights, a malformed fixed light, a file over :data:`MAX_FILE_BYTES`); the file on
+        disk is then left as it was.
 
     Examples
     --------
@@ -50,12 +61,20 @@ def save_lights(path, lights, material=None, *, fixed_lights=()) -> Path:
     (0.0, 0.0, 3.0)
     """
     path = Path(path)
+    lights, fixed_lights = list(lights), list(fixed_lights)
+    for count, what in ((len(lights), "lights"), (len(fixed_lights), "fixed lights")):
+        if count > MAX_LIGHTS:
+            raise LightFileError(f"{path}: {count} {what} exceed the limit of {MAX_LIGHTS}")
     extra = {"fixed_lights": [f.to_dict() for f in fixed_lights]} if fixed_lights else None
-    text = lights_to_json(lights, material, extra)
-    tmp = path.with_name(path.name + ".tmp")
-    tmp.write_text(text)
-    os.replace(tmp, path)
-    return path
+    try:
+        text = lights_to_json(lights, material, extra)
+    except ValueError as exc:  # a NaN in a fixed light or the material
+        raise LightFileError(f"{path}: not writable as JSON ({exc})") from None
+    data = text.encode("utf-8")
+    if len(data) > MAX_FILE_BYTES:
+        raise LightFileError(f"{path}: {len(data)} bytes exceed the limit of {MAX_FILE_BYTES}")
+    _parse_fixed(text, str(path))  # what the loaders would refuse, refused before writing
+    return atomic_write(path, data)
 
 
 def _reject_constant(value):
@@ -133,16 +152,22 @@ def load_fixed_lights(path) -> list:
     ['headlight', 'camera', 'camera', 'camera', 'camera']
     >>> p.close()
     """
+    return _parse_fixed(_read_text(path), str(path))
+
+
+def _parse_fixed(text: str, source: str) -> list:
+    """The fixed lights of a lights document, after the checks of :func:`parse_lights`."""
     from .scene_lights import KINDS, FixedLight
 
-    text = _read_text(path)
-    parse_lights(text, str(path))  # the same checks as load_lights
+    parse_lights(text, source)  # the same checks as load_lights
     entries = json.loads(text).get("fixed_lights", [])
     if not isinstance(entries, list) or len(entries) > MAX_LIGHTS:
-        raise LightFileError(f"{path}: 'fixed_lights' must be a list of at most {MAX_LIGHTS}")
+        raise LightFileError(f"{source}: 'fixed_lights' must be a list of at most {MAX_LIGHTS}")
     out = []
     for i, entry in enumerate(entries):
         try:
+            if not isinstance(entry, dict):
+                raise TypeError("not an object")
             light = FixedLight(
                 **{k: tuple(v) if isinstance(v, list) else v for k, v in entry.items()}
             )
@@ -151,21 +176,15 @@ def load_fixed_lights(path) -> list:
         except (TypeError, ValueError):
             ok = False
         if not ok:
-            raise LightFileError(f"{path}: fixed light {i} is malformed: {entry!r}")
+            raise LightFileError(f"{source}: fixed light {i} is malformed: {entry!r}")
         out.append(light)
     return out
 
 
 def _read_text(path) -> str:
-    path = Path(path)
+    """The text of a lights file: a regular file of at most MAX_FILE_BYTES, in UTF-8."""
+    data = read_regular(path, MAX_FILE_BYTES, LightFileError)
     try:
-        size = path.stat().st_size
-    except OSError as exc:
-        raise LightFileError(f"{path}: cannot read ({exc.strerror})") from None
-    if size > MAX_FILE_BYTES:
-        raise LightFileError(f"{path}: {size} bytes is too large for a lights file")
-    try:
-        text = path.read_text(encoding="utf-8")
-    except (OSError, UnicodeDecodeError) as exc:
+        return data.decode("utf-8")
+    except UnicodeDecodeError as exc:
         raise LightFileError(f"{path}: cannot read ({exc})") from None
-    return text
