@@ -178,3 +178,32 @@ def test_exposure_penalty_limits_new_saturation_outside_the_strokes():
     without, with_penalty = saturated_after(0.0), saturated_after(10.0)
     assert with_penalty <= without
     assert with_penalty < 0.02
+
+
+@pytest.mark.parametrize("cone_to", [25.0, 60.0])
+def test_the_optimisers_model_follows_a_soft_spots_moved_cone(cone_to):
+    """While the optimiser moves a soft spot's cone, the model it minimises uses the
+    exponent of the new cone (soft_exponent), the one the exported light carries: the
+    shading of RigParameters.arrays equals the shading of the exported spotlight."""
+    from crayon_vtk.objective import RigParameters
+    from crayon_vtk.shading import Effects, Frame, LightArrays, shade
+
+    frame = Frame(np.zeros(3), 1.0)
+    start = cv.Spotlight.soft(position=(0.0, 0.3, 2.0), focal_point=(0.0, 0.0, 0.0), cone_angle=40)
+    params = RigParameters([start], frame, [{"cone"}])
+    x = params.x0()
+    x[0] = math.radians(cone_to)
+    arrays, _ = params.arrays(x)
+    exported = params.spotlights(x)[0]
+    assert exported.is_soft and exported.cone_angle == pytest.approx(cone_to)
+    assert arrays.exponent[0] == pytest.approx(soft_exponent(cone_to), rel=1e-12)
+    assert arrays.exponent[0] != pytest.approx(start.exponent, rel=1e-3)  # it did change
+    sphere = pv.Sphere(radius=0.5, theta_resolution=30, phi_resolution=30)
+    pts, nrm = np.asarray(sphere.points), np.asarray(sphere.point_normals)
+    kw = dict(effects=Effects(specular=False, cone=True, attenuation=False))
+    material = cv.Material(ambient=0.0, diffuse=1.0)
+    model = shade(pts, nrm, arrays, material, **kw)
+    vtk_side = shade(pts, nrm, LightArrays.from_spotlights([exported], frame), material, **kw)
+    lit = vtk_side > 1e-3
+    assert lit.sum() > 50  # the spot lights part of the sphere
+    np.testing.assert_allclose(model, vtk_side, rtol=1e-9, atol=1e-12)
