@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import os
 from pathlib import Path
 
@@ -53,6 +54,48 @@ def gl_context():
         skip_without_gl(exc)
     yield window
     window.Finalize()
+
+
+#: The size class from which the tests' "auto" takes the GPU: what auto measures on this
+#: machine when idle (numpy below the 16,384 class, benchmarks/results/backends.md).
+PINNED_AUTO_GPU_FROM = 16384
+
+
+def pinned_auto_entries() -> dict:
+    """Cache entries (size class -> record) that fix auto's choice for every size class."""
+    entries = {}
+    for k in range(8, 31):
+        size = 2**k
+        gpu = size >= PINNED_AUTO_GPU_FROM
+        entries[str(size)] = {
+            "n": size,
+            "numpy_s": 2e-3 if gpu else 1e-3,
+            "gpu_s": 1e-3 if gpu else 2e-3,
+            "choice": "gpu" if gpu else "numpy",
+        }
+    return entries
+
+
+@pytest.fixture(scope="session", autouse=True)
+def pinned_auto_choice(tmp_path_factory):
+    """Pin "auto"'s backend: its cache points at a file of fixed choices, so no test takes
+    a path that depends on timing a loaded machine (a GPU-vs-numpy flip changed a scene
+    test's converged rig). The tests of auto itself point it at their own empty cache."""
+    from crayon_vtk import backends
+
+    folder = tmp_path_factory.mktemp("pinned_auto")
+    (folder / "auto_backend.json").write_text(
+        json.dumps({backends._machine(): pinned_auto_entries()})
+    )
+    saved = os.environ.get("CRAYON_VTK_CACHE_DIR")
+    os.environ["CRAYON_VTK_CACHE_DIR"] = str(folder)  # subprocesses inherit it
+    backends._AUTO_CACHE.clear()
+    yield folder
+    backends._AUTO_CACHE.clear()
+    if saved is None:
+        os.environ.pop("CRAYON_VTK_CACHE_DIR", None)
+    else:
+        os.environ["CRAYON_VTK_CACHE_DIR"] = saved
 
 
 @pytest.fixture

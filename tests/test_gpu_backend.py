@@ -861,3 +861,65 @@ def test_per_vertex_colours_in_the_pass_agree_with_numpy(gpu, geometry, m):
     coloured_c = gpu.intensities(lights, 0.05)
     gpu.set_problem(problem)
     assert np.abs(gpu.intensities(lights, 0.05) - coloured_c).max() > 0.05
+
+
+# -- lights the float32 pass cannot shade ------------------------------------------------------
+def _sphere_problem(n=300, seed=3):
+    rng = np.random.default_rng(seed)
+    normals = rng.normal(size=(n, 3))
+    normals /= np.linalg.norm(normals, axis=1, keepdims=True)
+    return make_problem(0.5 * normals, normals, rng, False, True, False)
+
+
+@pytest.mark.gl
+@pytest.mark.parametrize(
+    "field,index,value,message",
+    [
+        ("position", (1, 0), np.nan, "non-finite position"),
+        ("position", (1, 2), np.inf, "non-finite position"),
+        ("position", (1, 1), 4.7e23, "beyond"),  # a light merged 4.7e23 diagonals away
+        ("direction", (1, 0), np.nan, "non-finite direction"),
+        ("intensity", (1,), np.nan, "non-finite intensity"),
+        ("cone", (1,), np.inf, "non-finite cone"),
+        ("exponent", (1,), np.nan, "non-finite exponent"),
+    ],
+)
+def test_the_gpu_pass_refuses_lights_it_cannot_shade_by_name(gpu, field, index, value, message):
+    """Non-finite light parameters, or a position whose square overflows float32, are
+    refused naming the light and the field, by every entry point (not shaded to NaN)."""
+    from crayon_vtk.errors import InvalidLightError
+
+    problem = _sphere_problem()
+    lights = random_rig(np.random.default_rng(0), 3, True, False)
+    gpu.set_problem(problem)
+    assert np.all(np.isfinite(gpu.data_terms(lights)))  # the rig as made shades fine
+    getattr(lights, field)[index] = value
+    calls = [
+        lambda: gpu.data_terms(lights),
+        lambda: gpu.intensities(lights),
+        lambda: gpu.data_terms_and_grad(lights, 0.05, 1e-3),
+    ]
+    for call in calls:
+        with pytest.raises(InvalidLightError, match=f"light 1 .*{message}|{message}"):
+            call()
+
+
+# -- auto's choice in the test suite -------------------------------------------------------------
+def test_the_suite_pins_autos_choice_by_size_class(pinned_auto_choice, monkeypatch):
+    """conftest points auto's cache at fixed choices: no test depends on timing this
+    machine. Below the pinned class auto takes numpy without timing or making a context."""
+    from tests.conftest import PINNED_AUTO_GPU_FROM
+
+    assert backends.cache_file().parent == pinned_auto_choice
+
+    def no_timing(*args, **kwargs):
+        raise AssertionError("auto timed the backends inside the test suite")
+
+    monkeypatch.setattr(backends, "measure", no_timing)
+    monkeypatch.setattr(backends, "_AUTO_CACHE", {})
+    choice, record, made = backends.auto_choice(PINNED_AUTO_GPU_FROM // 2)
+    assert (choice, record["source"], made) == ("numpy", "cache", None)
+    _, record, made = backends.auto_choice(PINNED_AUTO_GPU_FROM)
+    assert record["choice"] == "gpu" or record["source"] == "unavailable"  # no GL context
+    if made is not None:
+        made.close()
