@@ -47,3 +47,7 @@ class InvalidPictureError(CrayonError):
 
 class InvalidOptionError(InvalidArgumentError):
     """A solve option is unknown, of the wrong type or outside its allowed range."""
+
+
+class WebMessageError(InvalidArgumentError):
+    """A web page's message (event, size, state write, RPC call) is malformed or not allowed."""
