@@ -8,15 +8,18 @@ from __future__ import annotations
 
 import json
 import logging
+import math
 import os
 import platform
 import statistics
 import time
+import warnings
 from pathlib import Path
 
 import numpy as np
 
-from ..errors import BackendUnavailableError, InvalidArgumentError
+from ..errors import BackendUnavailableError, CrayonError, InvalidArgumentError
+from ..safe_io import atomic_write, read_regular
 from .base import ObjectiveBackend, Problem
 from .numpy_backend import NumpyBackend
 
@@ -37,6 +40,8 @@ AUTO_BUDGET_S = 0.5
 #: 3.7k-vertex sample GPU solves took 1.3x numpy's time at an equal evaluation cost).
 AUTO_MARGIN = 1.5
 _AUTO_MAX_REPEATS = 41
+#: A cache file larger than this is not ours (an entry is about 100 bytes a size class).
+MAX_CACHE_BYTES = 1 << 20
 
 __all__ = [
     "BACKEND_NAMES",
@@ -51,6 +56,8 @@ __all__ = [
 
 #: size class -> measurement dict (see :func:`auto_choice`), for this process.
 _AUTO_CACHE: dict[int, dict] = {}
+#: Whether this process has warned about an unusable cache file (it warns once).
+_CACHE_WARNED = False
 
 
 def _gpu(render_window=None) -> ObjectiveBackend:
@@ -107,18 +114,64 @@ def timed_size(size: int) -> int:
     return size if size <= 256 else size // 2 + 1
 
 
+def _is_seconds(value) -> bool:
+    return isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
+
+
+def _is_record(record) -> bool:
+    """Whether ``record`` is a measurement as :func:`measure` returns it."""
+    return (
+        isinstance(record, dict)
+        and record.get("choice") in ("numpy", "gpu")
+        and isinstance(record.get("n"), int)
+        and all(_is_seconds(record.get(k)) and record[k] >= 0 for k in ("numpy_s", "gpu_s"))
+    )
+
+
+def _check_cache(entries) -> None:
+    """Raise ``ValueError`` unless ``entries`` is ``{machine: {size class: record}}``."""
+    if not isinstance(entries, dict):
+        raise ValueError(f"top level is a {type(entries).__name__}, not an object")
+    for machine, classes in entries.items():
+        if not isinstance(classes, dict):
+            raise ValueError(f"{machine!r} holds a {type(classes).__name__}, not an object")
+        for size, record in classes.items():
+            if not size.isdigit() or not _is_record(record):
+                raise ValueError(f"{machine!r} size class {size!r} is not a measurement")
+
+
+def _warn_cache_once(path: Path, why: str) -> None:
+    global _CACHE_WARNED
+    if not _CACHE_WARNED:
+        _CACHE_WARNED = True
+        warnings.warn(
+            f"backend auto: ignoring the cache {path} ({why}); it is rewritten on the next "
+            "measurement",
+            RuntimeWarning,
+            stacklevel=3,
+        )
+
+
 def _read_cache() -> dict:
-    try:
-        return json.loads(cache_file().read_text())
-    except (OSError, ValueError):
+    """The measurements of :func:`cache_file`; ``{}`` (with one warning a process) for a
+    missing, unreadable, malformed or wrong-typed file, which the next measurement rewrites."""
+    path = cache_file()
+    if not os.path.exists(path):  # the first measurement on this machine
         return {}
+    try:
+        entries = json.loads(read_regular(path, MAX_CACHE_BYTES, CrayonError))
+        _check_cache(entries)
+    except (CrayonError, ValueError, RecursionError) as exc:
+        _warn_cache_once(path, str(exc))
+        return {}
+    return entries
 
 
 def _write_cache(entries: dict) -> None:
     path = cache_file()
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
-        path.write_text(json.dumps(entries, indent=1, sort_keys=True))
+        atomic_write(path, json.dumps(entries, indent=1, sort_keys=True).encode("utf-8"))
     except OSError as exc:  # a read-only home only costs a new measurement next process
         log.info("backend auto: could not store the measurement in %s (%s)", path, exc)
 
