@@ -203,3 +203,27 @@ def test_cli_match_writes_lights_and_comparison(scene, tmp_path):
         )
         == 2
     )
+
+
+def test_match_keeps_the_users_pending_strokes_and_does_not_solve_them(scene):
+    """Strokes the user painted before a match are pending again after it (the match had
+    cleared them), and the match's solves ignored them: the same lights as without them."""
+    pm, camera, picture, _ = scene
+    kw = dict(camera=camera, window_size=WINDOW, rounds=1, spots="soft")
+    plain = cv.LightDesigner(pm, seed=0, backend="numpy")
+    match_image(plain, picture, **kw)
+    d = cv.LightDesigner(pm, seed=0, backend="numpy")
+    d.paint([1, 2, 3], pen="dark")
+    d.paint([10, 11], pen="bright", strength=2.0)
+
+    def pending():
+        return [(s.pen, s.ids.tolist(), s.strength) for s in d.pending_strokes]
+
+    before = pending()
+    res = d.match_image(picture, **kw)
+    assert res.rounds and res.rounds[0].kept
+    assert pending() == before
+    assert d.lights == plain.lights
+    with pytest.raises(InvalidPictureError):  # a match that fails keeps them too
+        d.match_image(picture[:50], **kw)
+    assert pending() == before
