@@ -80,6 +80,8 @@ def check_lights(lights: LightArrays) -> None:
         A non-finite position, direction, intensity, cone, exponent, attenuation or colour,
         or a position beyond :data:`MAX_LIGHT_COORDINATE`, naming the light and the field.
     """
+    if lights.m == 0:
+        return
     fields = {
         "position": lights.position,
         "direction": lights.direction,
@@ -97,14 +99,8 @@ def check_lights(lights: LightArrays) -> None:
             raise InvalidLightError(
                 f"GPU pass: light {int(bad[0])} has a non-finite {name} {values[bad[0]].tolist()}"
             )
-    far = (
-        np.flatnonzero(
-            np.abs(np.asarray(lights.position, float)).max(axis=1, initial=0.0)
-            > MAX_LIGHT_COORDINATE
-        )
-        if lights.m
-        else []
-    )
+    reach = np.abs(np.asarray(lights.position, float)).max(axis=1)
+    far = np.flatnonzero(reach > MAX_LIGHT_COORDINATE)
     if len(far):
         raise InvalidLightError(
             f"GPU pass: light {int(far[0])} at {lights.position[far[0]].tolist()} lies beyond "
