@@ -17,13 +17,10 @@ _INPUT_IDS = "crayon_input_ids"
 
 def _read(source) -> pv.DataSet:
     if isinstance(source, (str, Path)):
+        from .mesh_file import read_mesh_file
+
         path = Path(source)
-        if not path.is_file():
-            raise InvalidMeshError(f"{path}: no such mesh file")
-        try:
-            data = pv.read(path)
-        except Exception as exc:  # pyvista/VTK raise many types for unreadable files
-            raise InvalidMeshError(f"{path}: not a mesh pyvista can read ({exc})") from None
+        data = read_mesh_file(path)  # checked before and after VTK reads it
         if data is None or isinstance(data, pv.MultiBlock) and data.n_blocks == 0:
             raise InvalidMeshError(f"{path}: not a mesh pyvista can read")
         if isinstance(data, pv.MultiBlock):

@@ -187,12 +187,9 @@ def read_parts(sources) -> list[tuple[str, pv.DataSet]]:
     for item in items:
         name = Path(item).name if isinstance(item, (str, Path)) else f"part {len(out)}"
         if isinstance(item, (str, Path)):
-            if not Path(item).is_file():
-                raise InvalidMeshError(f"{item}: no such mesh file")
-            try:
-                item = pv.read(item)
-            except Exception as exc:  # pyvista/VTK raise many types for unreadable files
-                raise InvalidMeshError(f"{name}: not a mesh pyvista can read ({exc})") from None
+            from .mesh_file import read_mesh_file
+
+            item = read_mesh_file(item)  # checked before and after VTK reads it
         if isinstance(item, pv.MultiBlock):
             out += [(f"{name}/{block}", data) for block, data in _blocks(item)]
         elif isinstance(item, pv.DataSet) and item.n_points:
