@@ -139,7 +139,8 @@ def _make_adapter_class():
         Attributes
         ----------
         refused : collections.Counter
-            ``"invalid"`` (malformed events and sizes) and ``"busy"`` (another client's drag).
+            ``"invalid"`` (malformed events and sizes), ``"busy"`` (another client's drag) and
+            ``"stray release"`` (a release of a button nobody pressed).
         lock : DragLock
         """
 
@@ -166,8 +167,9 @@ def _make_adapter_class():
                 raise
             if clean is None:
                 return False
-            if not self.lock.admit(client, clean):
-                self.refused["busy"] += 1
+            reason = self.lock.check(client, clean)
+            if reason is not None:
+                self.refused[reason] += 1
                 return False
             if clean["type"] in KEY_KINDS:
                 self._key(clean)

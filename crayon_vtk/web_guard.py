@@ -218,41 +218,50 @@ class DragLock:
     """One drag at a time: the client that presses a button owns the pointer until it lets go.
 
     Events of other clients (pointer and keys) are refused meanwhile, so two tabs cannot weave
-    their drags into one stroke.
+    their drags into one stroke; so is a release of a button nobody pressed.
 
     Examples
     --------
     >>> lock = DragLock()
     >>> press = {"type": "LeftButtonPress", "x": 5.0, "y": 5.0}
-    >>> lock.admit("a", press), lock.admit("b", press)
-    (True, False)
-    >>> [e["type"] for e in lock.forget("a")], lock.holder
-    (['LeftButtonRelease'], None)
+    >>> lock.check("a", press), lock.check("b", press)
+    (None, 'busy')
+    >>> [e["type"] for e in lock.forget("a")], lock.busy
+    (['LeftButtonRelease'], False)
     """
 
     def __init__(self):
         self.holder = None
         self._held: dict[str, dict] = {}  # press kind -> the holder's latest pointer event
 
-    def admit(self, client, event: dict) -> bool:
-        """Whether ``client`` may send ``event`` now; records presses and releases."""
-        if self.holder is not None and client != self.holder:
-            return False
+    @property
+    def busy(self) -> bool:
+        """Whether a client holds a button down."""
+        return bool(self._held)
+
+    def check(self, client, event: dict) -> str | None:
+        """``None`` if ``client`` may send ``event`` now (and record it), else why not.
+
+        Returns
+        -------
+        None, ``"busy"`` (another client holds a drag) or ``"stray release"``.
+        """
+        if self._held and client != self.holder:
+            return "busy"
         kind = event["type"]
         if kind in PRESS_KINDS:
             self.holder = client
             self._held[kind] = event
         elif kind in RELEASE_KINDS:
-            self._held.pop(kind.replace("Release", "Press"), None)
-            if not self._held:
-                self.holder = None
+            if self._held.pop(kind.replace("Release", "Press"), None) is None:
+                return "stray release"
         elif kind == "MouseMove" and self._held:
             self._held = dict.fromkeys(self._held, event)
-        return True
+        return None
 
     def forget(self, client) -> list[dict]:
         """``client`` left: free the lock; return the releases that end its drag (maybe none)."""
-        if client != self.holder:
+        if not self._held or client != self.holder:
             return []
         releases = [
             {**last, "type": kind.replace("Press", "Release")} for kind, last in self._held.items()
