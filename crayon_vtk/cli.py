@@ -58,7 +58,12 @@ def _add_serve(sub) -> None:
         "serve", help="paint in the browser: a page on this machine (needs the 'web' extra)"
     )
     serve.add_argument("mesh", help="mesh file")
-    serve.add_argument("--host", default="127.0.0.1", help="interface (default: 127.0.0.1)")
+    serve.add_argument(
+        "--host",
+        default="127.0.0.1",
+        help="interface (default: 127.0.0.1); any other is reachable from the network, "
+        "guarded only by the secret in the printed URL (a warning says so)",
+    )
     serve.add_argument("--port", type=int, default=0, help="port (default: a free one)")
 
 

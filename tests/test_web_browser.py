@@ -65,6 +65,7 @@ def server():
     if url is None:
         proc.kill()
         pytest.fail("crayon-vtk serve printed no URL:\n" + "".join(log))
+    assert "/?secret=" in url  # the session's secret: the page connects with it only
     yield url
     proc.terminate()
     proc.wait(timeout=20)
