@@ -25,7 +25,7 @@ class SolveOptions:
     :class:`~crayon_vtk.errors.InvalidOptionError` naming the option, the value and the
     allowed range; :meth:`from_options` also refuses unknown names. The sizes are bounded
     so that memory stays bounded: ``max_new_lights`` <= 20, ``n_bins`` in [6, 20000],
-    ``n_other`` and ``max_hits`` in [1, 200000], ``max_iter`` in [1, 10000], and the sphere
+    ``n_other`` and ``max_hits`` in [1, 200000], ``max_iter`` in [1, 1e7], and the sphere
     scoring's ``(max_hits + n_other) * n_bins`` cells at most 2.5e7 (64 bytes each at its
     peak: 1.6 GB).
 
@@ -173,7 +173,7 @@ INT_RANGES = {
     "n_bins": (6, 20_000),
     "n_other": (1, 200_000),
     "max_hits": (1, 200_000),
-    "max_iter": (1, 10_000),
+    "max_iter": (1, 10_000_000),  # iterations add time, not memory (a long viewer test: 1e6)
     "max_deletions_in_a_row": (1, 100),
 }
 #: Allowed ranges ``(low, high, low_open)`` of the real options (finite; bools refused).

@@ -31,7 +31,7 @@ BAD_VALUES = {
     "spots": ["theatrical", 1],
     "subtractive": ["no", 1, 0, None, 1.0],
     "aim": ["up", None],
-    "max_iter": [1.5, "120", True, -1, 0, 10_001],
+    "max_iter": [1.5, "120", True, -1, 0, 10_000_001],
     "tol": ["tight", True, -1e-9, NAN, INF, 2.0],
     "cg_gtol": [None, True, -1e-5, NAN, INF, 1e7],
     "softness_schedule": [0.03, (), "0.03", (0.03, NAN), (-0.1,), (INF,), (2.0,), (0.1,) * 9],
