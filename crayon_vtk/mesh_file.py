@@ -88,7 +88,7 @@ def _ply_type(path, word: str) -> str:
 def _ply_header_lines(data: bytes, path) -> tuple[list[str], int]:
     """The header's lines (without ``ply``) and the offset of the body after ``end_header``."""
     if not data.startswith(b"ply") or data[3:4] not in (b"\n", b"\r"):
-        raise _refuse(path, "not a PLY file (no 'ply' first line)")
+        raise _refuse(path, "not a mesh: not a PLY file (no 'ply' first line)")
     lines, pos = [], 0
     while True:
         end = data.find(b"\n", pos, MAX_PLY_HEADER)
@@ -333,7 +333,7 @@ def check_ply(data: bytes, path) -> dict:
     n_vertices = next(e.n for e in header.elements if e.name == "vertex")
     body = memoryview(data)[header.body_start :]
     if header.order is None:
-        lines = [ln for ln in bytes(body).split(b"\n")]
+        lines = bytes(body).splitlines()
         at = 0
         for element in header.elements:
             at = _check_ascii_element(lines, at, element, n_vertices, path)
@@ -526,12 +526,12 @@ def _legacy_preamble(data: bytes, path) -> tuple[float, bool, str, int]:
     for _ in range(4):
         end = data.find(b"\n", pos, pos + 1024)
         if end < 0:
-            raise _refuse(path, "not a legacy VTK file (no 4-line header)")
+            raise _refuse(path, "not a mesh: not a legacy VTK file (no 4-line header)")
         lines.append(data[pos:end].decode("ascii", "replace").strip())
         pos = end + 1
     magic = "# vtk DataFile Version"
     if not lines[0].startswith(magic):
-        raise _refuse(path, "not a legacy VTK file (no '# vtk DataFile Version' line)")
+        raise _refuse(path, "not a mesh: not a legacy VTK file (no '# vtk DataFile Version' line)")
     try:
         version = float(lines[0][len(magic) :].split()[0])
     except (IndexError, ValueError):
