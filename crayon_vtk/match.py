@@ -19,20 +19,24 @@ from scipy import sparse
 
 from .camera import world_to_display
 from .errors import InvalidArgumentError, InvalidPictureError
+from .picture_file import read_picture_file
 from .raycast import first_hits
+from .safe_io import read_regular
 
+#: Largest camera file read (a camera is a few hundred bytes).
+MAX_CAMERA_FILE_BYTES = 1 << 16
 #: Rec. 709 luminance weights (the designer's colours are compared by their luminance).
 LUMA = np.array([0.2126, 0.7152, 0.0722])
 #: A pixel belongs to the background when every channel is this close to the border colour.
 BACKGROUND_TOLERANCE = 4.0 / 255.0
 #: Vertices seen at a grazing angle (cosine below this) are left out: their pixel mixes in
 #: the silhouette and its neighbours.
+GRAZING_COS = 0.2
 #: Soft spots that cut the error to this fraction already match the picture: no hard trial.
 SOFT_GOOD_ENOUGH = 0.1
 #: Hard spots are used for a picture when their first round ends below this fraction of the
 #: soft spots' error (soft spots keep a rig free of cone seams; heptoroid: 0.73 -> 0.96).
 HARD_SPOT_MARGIN = 0.8
-GRAZING_COS = 0.2
 #: Each round's new strokes start where model and picture differ by at least this much.
 STROKE_THRESHOLD = 0.05
 #: ... and, in later rounds, at least this much (what is left is smaller and wider).
@@ -126,7 +130,8 @@ def read_picture(picture) -> np.ndarray:
     ----------
     picture : array or str or pathlib.Path
         (h, w) or (h, w, 3|4) uint8 or float in [0, 1] as ``plotter.screenshot()`` returns
-        it, or an image file VTK reads (PNG, JPEG, TIFF, BMP).
+        it, or a PNG, JPEG, TIFF or BMP file (checked before VTK decodes it,
+        :func:`crayon_vtk.picture_file.read_picture_file`).
 
     Examples
     --------
@@ -136,7 +141,7 @@ def read_picture(picture) -> np.ndarray:
     (4, 6, 3)
     """
     if isinstance(picture, (str, Path)):
-        picture = _read_image_file(Path(picture))
+        picture = read_picture_file(Path(picture))
     try:
         img = np.asarray(picture)
     except Exception:
@@ -164,26 +169,6 @@ def read_picture(picture) -> np.ndarray:
             f"float pictures must lie in [0, 1], got [{img.min():.3g}, {img.max():.3g}]"
         )
     return img
-
-
-def _read_image_file(path: Path) -> np.ndarray:
-    from vtkmodules.util.numpy_support import vtk_to_numpy
-    from vtkmodules.vtkIOImage import vtkImageReader2Factory
-
-    if not path.is_file():
-        raise InvalidPictureError(f"picture file {path} not found")
-    reader = vtkImageReader2Factory.CreateImageReader2(str(path))
-    if reader is None:
-        raise InvalidPictureError(f"{path}: not an image format VTK reads")
-    reader.SetFileName(str(path))
-    reader.Update()
-    data = reader.GetOutput()
-    w, h, _ = data.GetDimensions()
-    scalars = data.GetPointData().GetScalars()
-    if scalars is None or w * h == 0:
-        raise InvalidPictureError(f"{path}: the image is empty")
-    arr = vtk_to_numpy(scalars).reshape(h, w, -1)[::-1]  # VTK images start at the bottom row
-    return arr if arr.shape[2] > 1 else arr[:, :, 0]
 
 
 def camera_from_position(camera_position, *, view_angle=30.0, parallel_scale=None):
@@ -240,9 +225,10 @@ def read_camera_file(path):
     camera : vtkCamera
     window_size : tuple of int or None
     """
+    text = read_regular(path, MAX_CAMERA_FILE_BYTES, InvalidArgumentError)
     try:
-        spec = json.loads(Path(path).read_text())
-    except (OSError, ValueError) as exc:
+        spec = json.loads(text)
+    except ValueError as exc:  # UnicodeDecodeError too
         raise InvalidArgumentError(f"cannot read camera file {path}: {exc}") from None
     if not isinstance(spec, dict) or "camera_position" not in spec:
         raise InvalidArgumentError(f"camera file {path} needs a 'camera_position' entry")

@@ -130,7 +130,7 @@ def test_picture_file_and_camera_file_round_trip(scene, tmp_path):
     _, camera, picture, _ = scene
     Image.fromarray(picture).save(tmp_path / "pic.png")
     assert np.array_equal(read_picture(tmp_path / "pic.png"), picture / 255.0)
-    with pytest.raises(InvalidPictureError, match="not found"):
+    with pytest.raises(InvalidPictureError, match="No such file"):
         read_picture(tmp_path / "missing.png")
     p = pv.Plotter(off_screen=True, window_size=WINDOW)
     p.camera.DeepCopy(camera)
