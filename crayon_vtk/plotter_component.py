@@ -30,6 +30,7 @@ Key bindings (chosen not to clash with pyvista's and VTK's own: ``r`` reset came
 
 from __future__ import annotations
 
+import copy
 import functools
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
@@ -38,11 +39,11 @@ import numpy as np
 import pyvista as pv
 
 from .camera import display_to_rays
-from .errors import CrayonError, InvalidArgumentError
+from .errors import CrayonError, InvalidArgumentError, SolveError
 from .overlays import MARK_OFFSET, BrushCursor, LightGlyphs, StrokeMarks
 from .raycast import first_hits
 from .render import restore_lights, scene_lights, set_scene_lights
-from .strokes import PENS
+from .strokes import PENS, stroke_from_screen
 
 if TYPE_CHECKING:  # the designer (and scipy under it) loads on the first enable()
     from .designer import LightDesigner
@@ -152,6 +153,113 @@ class _Drag:
     xy: list = field(default_factory=list)
 
 
+@dataclass
+class QueuedStroke:
+    """A stroke drawn while a solve runs, kept for the next solve.
+
+    Attributes
+    ----------
+    xy : (k, 2) float
+        The polyline in display pixels, VTK y-up.
+    camera : vtkCamera
+        A copy of the view it was drawn through.
+    window_size : (int, int)
+    pen : {"bright", "dark"}
+    radius_px : float
+    stroke : crayon_vtk.strokes.Stroke
+        Its vertices on the session's mesh (``.ids`` (h,) int), drawn as pending marks.
+    """
+
+    xy: np.ndarray
+    camera: object
+    window_size: tuple
+    pen: str
+    radius_px: float
+    stroke: object
+
+
+#: LightDesigner attributes that only cache (a solve fills them): they may differ between
+#: the session and the solve's working copy without the session having changed.
+_CACHES = frozenset({"_shadow_maps", "_backend_obj", "_backend_size", "last_result"})
+#: What a changed attribute means to the user, for the refusal message.
+_WHAT_CHANGED = {
+    "prepared": "the mesh",
+    "_lights": "the lights",
+    "pending_strokes": "the strokes",
+    "_dofs": "the DOF switches",
+    "material": "the material",
+    "_shadows": "the shadows",
+}
+
+
+class SolveTicket:
+    """One solve's working copy of a :class:`LightDesigner`, committed on the plotter's thread.
+
+    The solve runs on :attr:`work`, a shallow copy of the session that shares its mesh,
+    scene and backend but owns the containers a solve edits (lights, DOF switches, history,
+    strokes), so the session itself is never touched while it runs. :meth:`commit` makes the
+    session the working copy's state, and is refused (:meth:`changes`) when the session
+    changed meanwhile: a result computed on a mesh that is no longer the designer's would
+    point at vertices that are gone.
+
+    Parameters
+    ----------
+    designer : LightDesigner
+        The session.
+    """
+
+    def __init__(self, designer):
+        self.designer = designer
+        self._begin = dict(vars(designer))  # the attribute objects as the solve found them
+        self._dofs = [dict(d) for d in designer._dofs]
+        self._strokes = list(designer.pending_strokes)
+        work = copy.copy(designer)
+        work._history = list(designer._history)  # a solve appends to it in place
+        work._dofs = [dict(d) for d in designer._dofs]
+        work.pending_strokes = list(designer.pending_strokes)
+        self.work = work
+
+    def changes(self, designer) -> list[str]:
+        """What of ``designer`` changed since the solve began, in words (empty: nothing).
+
+        ``["the mesh"]`` when its mesh changed (its scene, strokes and history follow);
+        ``["the designer"]`` when ``designer`` is another session.
+        """
+        if designer is not self.designer:
+            return ["the designer"]
+        now, begin = vars(designer), self._begin
+        names = {
+            k for k in set(now) | set(begin) if k not in _CACHES and now.get(k) is not begin.get(k)
+        }
+        if designer._dofs != self._dofs:
+            names.add("_dofs")
+        strokes = designer.pending_strokes
+        if len(strokes) != len(self._strokes) or any(
+            a is not b for a, b in zip(strokes, self._strokes)
+        ):
+            names.add("pending_strokes")
+        labels = {_WHAT_CHANGED.get(k, "the session") for k in names}
+        return ["the mesh"] if "the mesh" in labels else sorted(labels)  # the rest follows
+
+    def commit(self) -> None:
+        """Make the session the working copy's state (its solve's result)."""
+        vars(self.designer).update(vars(self.work))
+
+    def keep_caches(self) -> None:
+        """After a failed solve: keep what the working copy cached (its backend), nothing else."""
+        now, begin, work = vars(self.designer), self._begin, vars(self.work)
+        for key in _CACHES - {"last_result"}:
+            if key in work and now.get(key) is begin.get(key):
+                now[key] = work[key]
+
+    def discard(self) -> None:
+        """Drop the working copy; close a backend it made that the session does not hold."""
+        made = vars(self.work).get("_backend_obj")
+        held = (vars(self.designer).get("_backend_obj"), self._begin.get("_backend_obj"))
+        if made is not None and all(made is not h for h in held):
+            self.work.close()
+
+
 @pv.register_plotter_component("crayon")
 class CrayonComponent:
     """Crayon lighting on a pyvista plotter: ``plotter.crayon``.
@@ -188,6 +296,10 @@ class CrayonComponent:
         self.help_visible = True
         self.message = ""
         self.solving = False
+        #: Strokes painted during the last solve that became pending strokes when it ended.
+        self.last_queued = 0
+        self._ticket: SolveTicket | None = None
+        self._queued: list[QueuedStroke] = []
         self._drag: _Drag | None = None
         self._listeners: list = []
         self._glyphs = LightGlyphs(plotter)
@@ -283,8 +395,16 @@ class CrayonComponent:
 
     def refresh_scene(self) -> None:
         """Read the plotter's actors again after their colours or visibility changed
-        (:meth:`LightDesigner.refresh_scene`); the lights stay."""
+        (:meth:`LightDesigner.refresh_scene`); the lights stay.
+
+        Raises
+        ------
+        InvalidArgumentError
+            While a solve runs: it was set up on the mesh as it is.
+        """
         d = self._require()
+        if self.solving:
+            raise InvalidArgumentError("cannot change the scene's parts while a solve is running")
         if not d.refresh_scene():
             self._marks.clear()
         self.message = f"{d.mesh.n_points} vertices in {len(d.part_names)} part(s)"
@@ -416,8 +536,6 @@ class CrayonComponent:
             raise InvalidArgumentError(
                 f"no pen to stroke with: set_pen('bright' | 'dark') first, got {pen!r}"
             )
-        if self.solving:
-            return
         self._drag = _Drag(pen, self.radius_px if radius_px is None else float(radius_px))
         self._marks.start_trail(pen)
         self.extend_stroke(xy)
@@ -438,6 +556,9 @@ class CrayonComponent:
     def finish_stroke(self) -> np.ndarray:
         """Hand the drawn polyline to :meth:`LightDesigner.stroke`; return the hit point ids.
 
+        While a solve runs the stroke is queued instead (:attr:`queued_strokes`, drawn with
+        the pending marks) and becomes a pending stroke of the session when the solve ends.
+
         Raises
         ------
         InvalidStrokeError
@@ -448,6 +569,8 @@ class CrayonComponent:
         if drag is None or not drag.xy:
             return np.empty(0, dtype=np.int64)
         d = self._require()
+        if self.solving:
+            return self._queue_stroke(d, drag)
         try:
             ids = d.stroke(
                 np.asarray(drag.xy),
@@ -463,6 +586,41 @@ class CrayonComponent:
         self._render()
         self._emit("strokes")
         return ids
+
+    def _queue_stroke(self, d, drag: _Drag) -> np.ndarray:
+        """Keep a stroke drawn during a solve for the next one (the session is the solve's)."""
+        from vtkmodules.vtkRenderingCore import vtkCamera
+
+        camera = vtkCamera()
+        camera.DeepCopy(self._plotter.camera)
+        window = tuple(int(v) for v in self._plotter.window_size)
+        xy = np.asarray(drag.xy, dtype=float)
+        try:  # the session's mesh is read only by the solve: the same vertices as later
+            stroke = stroke_from_screen(
+                d.prepared,
+                xy,
+                camera=camera,
+                window_size=window,
+                pen=drag.pen,
+                radius_px=drag.radius_px,
+            )
+        finally:
+            self._sync()
+        self._queued.append(QueuedStroke(xy, camera, window, drag.pen, drag.radius_px, stroke))
+        self._sync()
+        self.message = (
+            f"{drag.pen} stroke queued: {len(stroke.ids)} vertices; it waits for the next "
+            f"solve ({len(self._queued)} queued)"
+        )
+        self._update_status()
+        self._render()
+        self._emit("strokes")
+        return stroke.ids
+
+    @property
+    def queued_strokes(self) -> list:
+        """Strokes drawn during the running solve (:class:`QueuedStroke`), oldest first."""
+        return list(self._queued)
 
     def replay_stroke(
         self, xy, pen: str | None = None, radius_px: float | None = None
@@ -547,10 +705,12 @@ class CrayonComponent:
     def begin_solve(self, what: str = "solve", **options):
         """Enter the busy state and return the solve to run, as a callable of no arguments.
 
-        For a solve on another thread (the Qt viewer): the callable runs only the designer's
-        numerics and never touches the plotter. Hand its result to :meth:`end_solve` on the
-        plotter's thread (``None`` if it raised). In between, :attr:`solving` is True and
-        strokes, undo, redo and light changes are refused.
+        For a solve on another thread (the Qt viewer): the callable runs only the numerics,
+        on a working copy of the session (:class:`SolveTicket`), and never touches the
+        plotter or the session. Hand its result to :meth:`end_solve` on the plotter's thread
+        (``None`` if it raised), which commits it. In between, :attr:`solving` is True:
+        undo, redo, light, shadow, part and session changes are refused, and strokes are
+        queued for the next solve (:attr:`queued_strokes`).
 
         Parameters
         ----------
@@ -560,33 +720,88 @@ class CrayonComponent:
             Passed to it.
         """
         d = self._require()
-        runs = {"solve": d.solve, "repeat": d.repeat_last}
-        if what not in runs:
+        if what not in ("solve", "repeat"):
             raise InvalidArgumentError(f"what must be 'solve' or 'repeat', got {what!r}")
         if self.solving:
             raise InvalidArgumentError("a solve is already running")
         # bad options are refused here, before the busy state (not on the solve's thread)
         d.solve_options(**{k: v for k, v in options.items() if k != "progress"})
-        self._drag = None
-        self._marks.clear_trail()
+        ticket = SolveTicket(d)
+        runs = {"solve": ticket.work.solve, "repeat": ticket.work.repeat_last}
+        self._ticket, self._queued = ticket, []
         self.solving = True
         self._emit("busy")
         return functools.partial(runs[what], **options)
 
     def end_solve(self, result=None):
-        """Leave the busy state of :meth:`begin_solve` and show the designer's lights.
+        """Leave the busy state of :meth:`begin_solve`, commit the result and show the lights.
 
         ``result`` is the solve's :class:`SolveResult`, or ``None`` when it raised: the
-        designer then kept its lights, history and strokes.
+        session then keeps its lights, history and strokes exactly (the solve ran on a
+        copy). Strokes queued during the solve become pending strokes.
+
+        Raises
+        ------
+        SolveError
+            When the session changed while the solve ran (e.g. its mesh, by a script that
+            called :meth:`LightDesigner.refresh_scene`): the result is discarded, the
+            session's lights are shown as they are, and the queued strokes are dropped
+            if the mesh changed.
         """
+        ticket, self._ticket = self._ticket, None
+        queued, self._queued = self._queued, []
         self.solving = False
+        changed = ticket.changes(self.designer) if ticket is not None else []
+        if changed:
+            ticket.discard()
+        elif ticket is not None and result is not None:
+            ticket.commit()
+        elif ticket is not None:
+            ticket.keep_caches()
+        stale = "the mesh" in changed or "the designer" in changed  # what queued ids point at
+        self.last_queued = 0 if stale else self._hand_over(queued)
         self._sync()
-        if result is not None:
+        if changed:
+            self.message = (
+                f"solve discarded: {', '.join(changed)} changed while it ran; "
+                "the lights are as they were"
+            )
+        elif result is not None:
             self.message = self._describe(result)
+        else:
+            self.message = "no solve result: the lights are as they were"
+        if len(queued) > self.last_queued:
+            self.message += (
+                f"; {len(queued) - self.last_queued} stroke(s) painted during it dropped"
+            )
+        if self.last_queued:
+            self.message += (
+                f"; {self.last_queued} stroke(s) painted during the solve pending for the next"
+            )
         self._update_status()
         self._render()
         self._emit("lights")
+        if changed:
+            raise SolveError(self.message)
         return result
+
+    def _hand_over(self, queued) -> int:
+        """Record the strokes queued during a solve as the session's; returns how many."""
+        d = self.designer
+        kept = 0
+        for q in queued:
+            try:
+                d.stroke(
+                    q.xy,
+                    camera=q.camera,
+                    window_size=q.window_size,
+                    pen=q.pen,
+                    radius_px=q.radius_px,
+                )
+            except CrayonError:  # not on an unchanged mesh; the message counts any dropped
+                continue
+            kept += 1
+        return kept
 
     def _run_solve(self, what: str, options: dict):
         job = self.begin_solve(what, **options)
@@ -685,9 +900,8 @@ class CrayonComponent:
         set_scene_lights(self._plotter, d.rendered_lights())
         self._glyphs.update(d.lights, d.prepared.diagonal)
         pm = d.prepared
-        self._marks.show_pending(
-            list(d.pending_strokes), pm.points, pm.normals, MARK_OFFSET * pm.diagonal
-        )
+        strokes = list(d.pending_strokes) + [q.stroke for q in self._queued]
+        self._marks.show_pending(strokes, pm.points, pm.normals, MARK_OFFSET * pm.diagonal)
         self._update_status()
 
     def _update_status(self) -> None:

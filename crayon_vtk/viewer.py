@@ -11,6 +11,15 @@ stays live and Cancel can stop it (the designer then keeps its lights, history a
 The busy state is the component's (:attr:`CrayonComponent.solving`). A solve with the GPU
 backend stays on the GUI thread: its GL context belongs to the thread that created it.
 
+While a solve runs, nothing that changes the designer's mesh, lights or strokes reaches it:
+Shadows, the Parts and Lights docks, File > Open and Load lights, Undo, Redo, Repeat and Clear
+are disabled and their commands refuse with a status-bar message; strokes painted meanwhile
+are queued and become pending strokes for the next solve. The solve commits on the GUI thread,
+and only if the designer is still as it found it (:class:`~crayon_vtk.plotter_component.
+SolveTicket`). No exception leaves a Qt slot of the viewer (PyQt6 aborts on one): a
+:class:`~crayon_vtk.errors.CrayonError` goes to the status bar, anything else to an error
+dialog and the log.
+
 The keys of the component work while the 3-D view has the focus (``l`` bright pen, ``d``
 dark pen, ``n`` rotate, Enter solve, ``u`` undo, ``y`` redo, ``a`` repeat, ``[``/``]`` brush,
 ``h`` help); the menus add the usual Ctrl+O / Ctrl+S / Ctrl+Z / Ctrl+Shift+Z shortcuts.
@@ -23,6 +32,7 @@ own colour; a Parts dock sets each part's colour and visibility.
 
 from __future__ import annotations
 
+import functools
 import logging
 import os
 import sys
@@ -303,6 +313,10 @@ if _QT_ERROR is None:
             Result of the last solve that finished (``None`` if it failed or was cancelled).
         solve_finished : Signal(object)
             Emitted on the GUI thread when a solve ends, with :attr:`last_result`.
+        worker_hook : callable (stage: str, fraction: float) or None
+            Called on the worker thread with each progress report of a solve, before the
+            viewer sees it; scripts and tests hold a solve there (e.g. a
+            ``threading.Event().wait``). An exception it raises fails the solve.
         """
 
         solve_finished = QtCore.Signal(object)
@@ -330,9 +344,11 @@ if _QT_ERROR is None:
             self._cancel = threading.Event()
             self._solve_title = ""
             self._close_when_done = False
+            self.worker_hook = None
+            self._parts_usable = False
             self._signals = _SolveSignals(self)
-            self._signals.progressed.connect(self._on_progress)
-            self._signals.finished.connect(self._on_solved)
+            self._signals.progressed.connect(self._guarded("Solve", self._on_progress))
+            self._signals.finished.connect(self._guarded("Solve", self._on_solved))
             self.plotter = QtInteractor(
                 self, off_screen=False, auto_update=False
             )  # a window, even if pv.OFF_SCREEN
@@ -345,8 +361,9 @@ if _QT_ERROR is None:
             self._build_dock()
             self.progress = SolveProgress(self.statusBar())
             self.crayon.add_listener(self._on_crayon)
-            self.crayon.bind_key("Return", self.solve)
-            self.crayon.bind_key("a", self.repeat_last)
+            # VTK prints and swallows an observer's exception: guard the keys' commands too
+            self.crayon.bind_key("Return", self._guarded("Solve", self.solve))
+            self.crayon.bind_key("a", self._guarded("Repeat last input", self.repeat_last))
             self.part_actors: list = []
             if mesh is None:
                 from .data import frog_skeleton
@@ -371,9 +388,30 @@ if _QT_ERROR is None:
             if shortcut:
                 action.setShortcut(QtGui.QKeySequence(shortcut))
             action.setCheckable(checkable)
-            action.triggered.connect(slot)
+            # the slot takes no argument: `triggered` passes `checked`, dropped here
+            action.triggered.connect(lambda _checked=False: self._safely(text, slot))
             self.actions[name] = action
             return action
+
+        def _safely(self, title: str, fn, *args):
+            """Run ``fn(*args)`` for a Qt slot: no exception leaves it (PyQt6 aborts on one).
+
+            A :class:`CrayonError` (bad input, a change refused) is shown in the status bar;
+            anything else is a bug: logged, and shown in an error dialog. Returns ``fn``'s
+            value, or ``None`` when it raised.
+            """
+            try:
+                return fn(*args)
+            except CrayonError as exc:
+                self.statusBar().showMessage(f"{title}: {exc}")
+            except Exception as exc:  # noqa: BLE001 - the last stop before Qt's abort
+                log.error("%s failed", title, exc_info=exc)
+                self.show_error(title, f"{type(exc).__name__}: {exc}")
+            return None
+
+        def _guarded(self, title: str, fn):
+            """``fn`` as a slot run through :meth:`_safely` (signal arguments passed on)."""
+            return functools.partial(self._safely, title, fn)
 
         def _build_actions(self):
             from .overlays import PEN_COLORS
@@ -472,7 +510,7 @@ if _QT_ERROR is None:
             self.brush.setSuffix(" px")
             self.brush.setValue(round(self.crayon.radius_px))
             self.brush.setToolTip("Brush radius in pixels ([ and ] in the view)")
-            self.brush.valueChanged.connect(self._brush_changed)
+            self.brush.valueChanged.connect(self._guarded("Brush", self._brush_changed))
             bar.addWidget(self.brush)
             bar.addSeparator()
             for name in ("solve", "cancel", "undo", "redo", "repeat", "clear"):
@@ -494,28 +532,38 @@ if _QT_ERROR is None:
             shadows = QtGui.QAction("Shadows", self, checkable=True)
             shadows.setToolTip("VTK's shadow maps, in the picture and in the design's model")
             shadows.setChecked(bool(self.crayon.designer and self.crayon.designer.shadows))
-            shadows.toggled.connect(self.crayon.set_shadows)
+            shadows.toggled.connect(self._guarded("Shadows", self.set_shadows))
             lights.addAction(shadows)
             self.actions["shadows"] = shadows
             show = QtGui.QAction("Show light glyphs", self, checkable=True, checked=True)
-            show.toggled.connect(self.crayon.show_lights)
+            show.toggled.connect(self._guarded("Show light glyphs", self.crayon.show_lights))
             lights.addAction(show)
             self.actions["show_lights"] = show
             help_menu = self.menuBar().addMenu("&Help")
             keys = QtGui.QAction("Keys in the 3-D view", self)
-            keys.triggered.connect(lambda: self._show_message("Keys", self.crayon.help_text))
+            keys.triggered.connect(
+                lambda _checked=False: self._safely(
+                    "Keys", self._show_message, "Keys", self.crayon.help_text
+                )
+            )
             help_menu.addAction(keys)
 
         def _build_dock(self):
             dock = QtWidgets.QDockWidget("Lights", self)
             dock.setObjectName("lights-dock")
-            self.lights_panel = LightsPanel(self.set_dofs, self.crayon.highlight_light)
+            self.lights_panel = LightsPanel(
+                self._guarded("Light DOFs", self.set_dofs),
+                self._guarded("Highlight", self.crayon.highlight_light),
+            )
             dock.setWidget(self.lights_panel)
             self.addDockWidget(QtCore.Qt.DockWidgetArea.RightDockWidgetArea, dock)
             self.lights_dock = dock
             parts = QtWidgets.QDockWidget("Parts", self)
             parts.setObjectName("parts-dock")
-            self.parts_panel = PartsPanel(self.set_part_color, self.set_part_visible)
+            self.parts_panel = PartsPanel(
+                self._guarded("Parts", self.set_part_color),
+                self._guarded("Parts", self.set_part_visible),
+            )
             parts.setWidget(self.parts_panel)
             self.addDockWidget(QtCore.Qt.DockWidgetArea.RightDockWidgetArea, parts)
             self.parts_dock = parts
@@ -530,18 +578,27 @@ if _QT_ERROR is None:
                     self.brush.setValue(round(c.radius_px))
                     self.brush.blockSignals(False)
             if event in ("designer", "lights"):
-                d = c.designer
-                self.lights_panel.show_lights(d.lights, d.dofs, d.fixed_lights)
-                shadows = self.actions.get("shadows")
-                if shadows is not None and shadows.isChecked() != d.shadows:
-                    shadows.blockSignals(True)
-                    shadows.setChecked(d.shadows)
-                    shadows.blockSignals(False)
+                self._show_lights()
             if c.message:
                 self.statusBar().showMessage(c.message)
             self._update_enabled()
 
+        def _show_lights(self) -> None:
+            """The lights dock and the Shadows check mark show the designer's state."""
+            d = self.crayon.designer
+            self.lights_panel.show_lights(d.lights, d.dofs, d.fixed_lights)
+            shadows = self.actions.get("shadows")
+            if shadows is not None and shadows.isChecked() != d.shadows:
+                shadows.blockSignals(True)
+                shadows.setChecked(d.shadows)
+                shadows.blockSignals(False)
+
+        def _reshow_lights(self) -> None:
+            self._safely("Lights", self._show_lights)
+
         def _update_enabled(self) -> None:
+            """Enable what may run now: while a solve runs, nothing that changes the
+            designer's mesh, lights or strokes (strokes are queued, the pens stay)."""
             d, busy = self.crayon.designer, self.busy
             has = d is not None
             pending = has and bool(d.pending_strokes)
@@ -550,10 +607,21 @@ if _QT_ERROR is None:
             self.actions["undo"].setEnabled(has and d.can_undo and not busy)
             self.actions["redo"].setEnabled(has and d.can_redo and not busy)
             self.actions["repeat"].setEnabled(has and not busy)
-            for name in ("open", "load_lights", "save_lights", "bright", "dark", "rotate"):
+            for name in ("open", "load_lights", "shadows"):
                 self.actions[name].setEnabled(not busy)
             self.actions["cancel"].setEnabled(busy and not self._cancel.is_set())
             self.lights_panel.setEnabled(not busy)  # DOF switches: the solve reads them
+            self.parts_panel.setEnabled(self._parts_usable and not busy)
+
+        def _refuse_while_busy(self, what: str) -> bool:
+            """Say in the status bar that ``what`` waits for the running solve; whether
+            one is running."""
+            if not self.busy:
+                return False
+            self.statusBar().showMessage(
+                f"{what}: not while a solve is running (wait for it, or Cancel it)"
+            )
+            return True
 
         def _brush_changed(self, value: int) -> None:
             self.crayon.set_radius(float(value))
@@ -590,6 +658,17 @@ if _QT_ERROR is None:
         def repeat_last(self) -> bool:
             """Start applying the last solved input again (paper 5.3); see :meth:`solve`."""
             return self._start("repeat", "Repeat last input", dict(self.solve_options))
+
+        def set_shadows(self, on: bool) -> bool:
+            """Turn shadows on or off (Lights > Shadows); refused while a solve runs.
+
+            Returns whether it took effect (the check mark shows the designer's state).
+            """
+            if self._refuse_while_busy("Shadows"):
+                self._show_lights()  # the check mark back to the designer's state
+                return False
+            self.crayon.set_shadows(bool(on))
+            return True
 
         def cancel_solve(self) -> None:
             """Stop the running solve at its next progress report; the lights stay."""
@@ -628,7 +707,7 @@ if _QT_ERROR is None:
             return choice == "numpy"
 
         def _start(self, what: str, title: str, options: dict) -> bool:
-            if self.busy:
+            if self._refuse_while_busy(title):
                 return False
             off_thread = self.solves_off_thread()
             progress = self._progress_from_worker if off_thread else self._progress_here
@@ -656,6 +735,9 @@ if _QT_ERROR is None:
                 self._signals.finished.emit(result, None)
 
         def _progress_from_worker(self, stage: str, fraction: float) -> None:
+            hook = self.worker_hook
+            if hook is not None:
+                hook(stage, fraction)
             if self._cancel.is_set():
                 raise SolveCancelled("solve cancelled")
             self._signals.progressed.emit(stage, float(fraction))
@@ -669,11 +751,34 @@ if _QT_ERROR is None:
                 self.progress(stage, fraction)
 
         def _on_solved(self, result, error) -> None:
-            self.progress.stop()
-            self.last_result = self.crayon.end_solve(result)
+            """The solve's outcome, on the GUI thread: commit it, or say why not; the busy
+            state ends whatever happens here."""
+            self.last_result = None
+            try:
+                self.progress.stop()
+                try:
+                    self.last_result = self.crayon.end_solve(result)
+                except CrayonError as exc:  # the designer changed under it: not committed
+                    error = exc
+                self._report(result, error)
+            finally:
+                self._update_enabled()
+                self.solve_finished.emit(self.last_result)
+                if self._close_when_done:
+                    QtCore.QTimer.singleShot(0, self.close)
+
+        def _report(self, result, error) -> None:
+            """Show how a solve ended: cancelled, refused or failed, or its warnings."""
             if isinstance(error, SolveCancelled):
-                self.statusBar().showMessage("solve cancelled: the lights are as they were")
+                text = "solve cancelled: the lights are as they were"
+                if self.crayon.last_queued:
+                    text += (
+                        f"; {self.crayon.last_queued} stroke(s) painted during the solve "
+                        "pending for the next"
+                    )
+                self.statusBar().showMessage(text)
             elif isinstance(error, CrayonError):
+                self.statusBar().showMessage(str(error))
                 self.show_error(self._solve_title, str(error))
             elif error is not None:
                 log.error("solve failed", exc_info=error)
@@ -682,23 +787,35 @@ if _QT_ERROR is None:
                 self.statusBar().showMessage(
                     f"{self.crayon.message}; " + "; ".join(result.warnings)
                 )
-            self._update_enabled()
-            self.solve_finished.emit(self.last_result)
-            if self._close_when_done:
-                QtCore.QTimer.singleShot(0, self.close)
 
         def undo(self) -> bool:
+            if self._refuse_while_busy("Undo"):
+                return False
             return bool(self.crayon.undo())
 
         def redo(self) -> bool:
+            if self._refuse_while_busy("Redo"):
+                return False
             return bool(self.crayon.redo())
 
-        def clear_strokes(self) -> None:
+        def clear_strokes(self) -> bool:
+            if self._refuse_while_busy("Clear strokes"):
+                return False
             self.crayon.clear_strokes()
+            return True
 
-        def set_dofs(self, index: int, switches: dict) -> None:
-            """Per-light DOF switches from the lights panel -> :meth:`LightDesigner.set_dofs`."""
+        def set_dofs(self, index: int, switches: dict) -> bool:
+            """Per-light DOF switches from the lights panel -> :meth:`LightDesigner.set_dofs`.
+
+            Refused while a solve runs (it reads them); returns whether it took effect.
+            """
+            if self._refuse_while_busy("DOF switches"):
+                # the check boxes back to the designer's switches, once the toggling box's
+                # signal has returned (the panel's rebuild deletes it)
+                QtCore.QTimer.singleShot(0, self._reshow_lights)
+                return False
             self.designer.set_dofs(index, **switches)
+            return True
 
         # -- scenes of several parts ---------------------------------------------------
         def _enable_scene(self, sources) -> None:
@@ -734,31 +851,49 @@ if _QT_ERROR is None:
 
         def _show_parts(self) -> None:
             d = self.designer
-            if d.scene is None or not self.part_actors:
+            self._parts_usable = d.scene is not None and bool(self.part_actors)
+            if not self._parts_usable:
                 self.parts_panel.show_parts([d.part_names[0]], [(1.0, 1.0, 1.0)], [True])
-                self.parts_panel.setEnabled(False)
-                return
-            names = [name for name, _ in self._named_parts()]
-            colors = [a.prop.color.float_rgb for a in self.part_actors]
-            visible = [bool(a.GetVisibility()) for a in self.part_actors]
-            self.parts_panel.show_parts(names, colors, visible)
-            self.parts_panel.setEnabled(True)
+            else:
+                names = [name for name, _ in self._named_parts()]
+                colors = [a.prop.color.float_rgb for a in self.part_actors]
+                visible = [bool(a.GetVisibility()) for a in self.part_actors]
+                self.parts_panel.show_parts(names, colors, visible)
+            self.parts_panel.setEnabled(self._parts_usable and not self.busy)
 
         def _named_parts(self):
             names = {id(a): k for k, a in self.plotter.renderer.actors.items()}
             return [(names.get(id(a), "part"), a) for a in self.part_actors]
 
-        def set_part_color(self, index: int, rgb) -> None:
-            """Give part ``index`` the colour ``rgb``; the design reads it (lights stay)."""
-            self.part_actors[index].prop.color = rgb
-            self.crayon.refresh_scene()
-            self._show_parts()
+        def set_part_color(self, index: int, rgb) -> bool:
+            """Give part ``index`` the colour ``rgb``; the design reads it (lights stay).
+
+            Refused while a solve runs (its model has the colours as they were); returns
+            whether it took effect.
+            """
+            if self._refuse_while_busy("Part colour"):
+                return False
+            actor = self.part_actors[index]
+            old = actor.prop.color
+            actor.prop.color = rgb
+            try:
+                self.crayon.refresh_scene()
+            except CrayonError:
+                actor.prop.color = old
+                raise
+            finally:
+                self._show_parts()
+            return True
 
         def set_part_visible(self, index: int, visible: bool) -> bool:
             """Show or hide part ``index``; the design then covers the visible parts only.
 
-            Returns whether it took effect (hiding the last visible part does not).
+            Returns whether it took effect (hiding the last visible part does not, nor
+            anything while a solve runs: it was set up on the visible parts as they were).
             """
+            if self._refuse_while_busy("Parts"):
+                self._show_parts()  # the check box back to the part's visibility
+                return False
             actor = self.part_actors[index]
             actor.SetVisibility(bool(visible))
             try:
@@ -777,8 +912,11 @@ if _QT_ERROR is None:
             Returns
             -------
             bool
-                Whether the mesh was opened (an error dialog says why not).
+                Whether the mesh was opened (an error dialog says why not; the status bar
+                while a solve runs).
             """
+            if self._refuse_while_busy("Open mesh"):
+                return False
             try:
                 if _is_scene(path):
                     self._enable_scene(path)
@@ -796,7 +934,10 @@ if _QT_ERROR is None:
             return True
 
         def load_lights(self, path) -> bool:
-            """Replace the lights by those of a lights JSON file (undoable)."""
+            """Replace the lights by those of a lights JSON file (undoable); refused while a
+            solve runs."""
+            if self._refuse_while_busy("Load lights"):
+                return False
             try:
                 self.crayon.set_lights(load_lights(path))
             except CrayonError as exc:
@@ -891,11 +1032,14 @@ if _QT_ERROR is None:
                 self.cancel_solve()
                 event.ignore()
                 return
+            self._safely("Close", self._end_session)
+            super().closeEvent(event)
+            self.deleteLater()
+
+        def _end_session(self) -> None:
             self._executor.shutdown(wait=True)
             self.crayon.remove_listener(self._on_crayon)
             self.plotter.close()
-            super().closeEvent(event)
-            self.deleteLater()
 
 
 def _is_scene(source) -> bool:

@@ -159,17 +159,16 @@ ENDLESS = {"method": "paper", "max_iter": 1_000_000, "cg_gtol": 0.0, "n_other": 
 
 
 def test_solve_runs_on_a_worker_thread_and_the_window_stays_live(viewer, monkeypatch, qtbot):
-    d = viewer.designer
     viewer.actions["bright"].trigger()
     _drag(viewer.plotter, _qt_stroke(viewer, _probe(viewer)))
     threads, pumped, ticks = [], [], []
-    solve = d.solve
+    solve = cv.LightDesigner.solve  # the class's: the solve runs on a copy of the session
 
-    def spy(**options):
+    def spy(self, **options):
         threads.append(threading.get_ident())
-        return solve(**options)
+        return solve(self, **options)
 
-    monkeypatch.setattr(d, "solve", spy)
+    monkeypatch.setattr(cv.LightDesigner, "solve", spy)
     process_events = QtCore.QCoreApplication.processEvents
     monkeypatch.setattr(
         QtCore.QCoreApplication,
@@ -255,9 +254,11 @@ def test_gpu_backend_solves_stay_on_the_gui_thread(xvfb_display, qtbot, monkeypa
         assert not win.solves_off_thread()  # the GL context belongs to the thread that made it
         d = win.designer
         d.paint(np.arange(0, 4000, 7), pen="bright")
-        threads, solve = [], d.solve
+        threads, solve = [], cv.LightDesigner.solve  # the class's: it runs on a copy
         monkeypatch.setattr(
-            d, "solve", lambda **o: threads.append(threading.get_ident()) or solve(**o)
+            cv.LightDesigner,
+            "solve",
+            lambda self, **o: threads.append(threading.get_ident()) or solve(self, **o),
         )
         assert win.solve(max_iter=10, n_other=500)  # short: the thread is the point here
         assert not win.busy  # done before solve() returned: no event loop ran in between
