@@ -99,13 +99,15 @@ def run_match(args) -> int:
     """``crayon-vtk match``: match, then write lights.json and match.png into ``args.out``."""
     from pathlib import Path
 
-    from . import LightDesigner, load_lights
+    from . import LightDesigner
     from .match import read_camera_file, read_picture, render_view, side_by_side
 
     camera, size = read_camera_file(args.camera)
     picture = read_picture(args.picture)
     size = size or (picture.shape[1], picture.shape[0])
-    d = LightDesigner(args.mesh, lights=load_lights(args.lights) if args.lights else None)
+    d = LightDesigner(args.mesh)
+    if args.lights:
+        d.load(args.lights)  # its kept scene lights too
     start = d.lights
     res = d.match_image(picture, camera=camera, window_size=size, rounds=args.rounds)
     # on the picture's own background, so the three panels compare at a glance

@@ -11,7 +11,7 @@ from threadpoolctl import threadpool_limits
 
 from .appearance import Appearance
 from .errors import InvalidArgumentError, InvalidLightError, SolveError
-from .light_file import save_lights
+from .light_file import load_fixed_lights, load_lights, save_lights
 from .material import Material
 from .mesh import PreparedMesh
 from .objective import DOF_KINDS
@@ -571,6 +571,38 @@ class LightDesigner:
         """Write the lights (and material) to a JSON file that :func:`load_lights` reads;
         a scene's fixed lights go with them (:func:`crayon_vtk.light_file.load_fixed_lights`)."""
         return save_lights(path, self._lights, self.material, fixed_lights=self.fixed_lights)
+
+    def load(self, path) -> None:
+        """Take the rig :meth:`save` wrote: its spotlights, and the fixed lights it kept.
+
+        The spotlights replace :attr:`lights` (undoable, as assigning :attr:`lights`). A file
+        saved from a scene also holds the lights that scene kept (its light kit, fixed where
+        the camera put them by a solve): they replace :attr:`fixed_lights`, so the rig looks
+        as it did when it was saved. A file without them leaves the fixed lights as they are.
+        The file is read and checked whole before anything changes.
+
+        Raises
+        ------
+        LightFileError
+            Missing, unreadable, oversized or malformed files (nothing changes).
+
+        Examples
+        --------
+        >>> import os, tempfile
+        >>> import pyvista as pv, crayon_vtk as cv
+        >>> p = pv.Plotter(off_screen=True)
+        >>> _ = p.add_mesh(pv.Sphere(), smooth_shading=True)
+        >>> path = cv.LightDesigner(p).save(os.path.join(tempfile.mkdtemp(), "rig.json"))
+        >>> d = cv.LightDesigner(pv.Sphere())  # a mesh of its own: no fixed lights
+        >>> d.load(path)
+        >>> len(d.fixed_lights), len(d.rendered_lights())
+        (5, 5)
+        >>> p.close()
+        """
+        lights, fixed = load_lights(path), load_fixed_lights(path)
+        if fixed:
+            self.fixed_lights = fixed
+        self.lights = lights
 
     # -- solve (paper 4) ------------------------------------------------------------------
     def solve(self, progress=None, **options) -> SolveResult:

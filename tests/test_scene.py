@@ -232,6 +232,35 @@ def test_save_keeps_the_fixed_lights(solved_scene, tmp_path):
         load_fixed_lights(tmp_path / "bad.json")
 
 
+def test_a_reloaded_scene_rig_looks_as_saved_from_another_view(solved_scene, tmp_path):
+    """load() brings back the kept lights where the solve fixed them: a fresh session of the
+    same scene, seen from another camera, renders what the saved session renders there (with
+    the lights alone, its light kit followed the new camera: 66/255 apart in the audit)."""
+    d, p = solved_scene["designer"], solved_scene["plotter"]
+    path = d.save(tmp_path / "rig.json")
+    p2, _ = three_actor_scene()
+    try:
+        p2.camera.azimuth = 70  # the light kit follows this camera; the saved rig does not
+        d2 = cv.LightDesigner(p2)
+        assert {f.kind for f in d2.fixed_lights} == {"headlight", "camera"}
+        d2.load(path)
+        assert d2.lights == d.lights and d2.fixed_lights == d.fixed_lights
+        d2.add_to(p2)
+        saved_camera = p.camera.copy()
+        p.camera = p2.camera.copy()
+        try:
+            p.render()
+            p2.render()
+            diff = np.abs(p.screenshot().astype(int) - p2.screenshot().astype(int))
+        finally:
+            p.camera = saved_camera
+            p.render()
+        assert np.percentile(diff, 99) <= 2 and diff.mean() < 0.2
+        assert np.allclose(d2.colors(camera=p2.camera), d.colors(camera=p2.camera), atol=1e-9)
+    finally:
+        p2.close()
+
+
 def test_light_kit_is_the_starting_rig():
     p = _plotter()
     p.add_mesh(_read("sacrum_vhf.ply"), color="white", smooth_shading=True)
