@@ -189,6 +189,9 @@ _WHAT_CHANGED = {
     "_dofs": "the DOF switches",
     "material": "the material",
     "_shadows": "the shadows",
+    "_history": "the history",
+    "_cursor": "the history",
+    "_past_hits": "the history",
 }
 
 

@@ -289,3 +289,34 @@ def test_clear_strokes_says_so(scene):
     assert d.pending_strokes == [] and not c.mark_actors
     assert c.message == "2 pending stroke(s) cleared" and "message" in events
     c.remove_listener(events.append)
+
+
+def test_a_solve_runs_on_a_copy_queues_strokes_and_commits_only_an_unchanged_session(scene):
+    p, d = scene
+    c = p.crayon
+    c.set_pen("bright")
+    path = _stroke_path(p, d, _probe(p, d))
+    c.replay_stroke(path)
+    lights, strokes = d.lights, d.pending_strokes
+    job = c.begin_solve()
+    result = job()  # the worker's part: the session is untouched until end_solve
+    assert d.lights == lights and d.pending_strokes == strokes and d.last_result is None
+    queued_ids = c.replay_stroke(path[::-1], pen="dark")  # painted during the solve: queued
+    assert len(queued_ids) > 50 and d.pending_strokes == strokes
+    assert [q.pen for q in c.queued_strokes] == ["dark"] and "queued" in c.message
+    with pytest.raises(cv.CrayonError, match="while a solve is running"):
+        c.refresh_scene()
+    assert c.end_solve(result) is result and result.accepted
+    assert d.lights == result.lights and d.last_result is result
+    assert d.undo() and d.lights == lights and d.redo()  # one history step, committed
+    assert [s.pen for s in d.pending_strokes] == ["dark"]
+    assert np.array_equal(d.pending_strokes[0].ids, queued_ids) and c.queued_strokes == []
+    # a session changed behind the component while its solve ran: the result is refused
+    solved = d.lights
+    job = c.begin_solve()
+    result = job()
+    d.lights = lights  # a script's change, under the solve
+    with pytest.raises(cv.SolveError, match="solve discarded: .*the lights.* changed while it ran"):
+        c.end_solve(result)
+    assert d.lights == lights != solved and not c.solving
+    assert [cv.Spotlight.from_vtk(light) for light in p.renderer.lights] == lights
