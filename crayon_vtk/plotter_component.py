@@ -9,6 +9,9 @@ explicit import.
 While a pen is active a plain left-mouse drag is a stroke: it is drawn on the surface as it
 goes (orange for the bright pen, blue for the dark pen) and handed to
 :meth:`LightDesigner.stroke` on release. With no pen the mouse moves the camera as usual.
+While a solve runs (:meth:`CrayonComponent.begin_solve`, e.g. on the Qt viewer's worker) a
+stroke is queued and becomes a pending stroke when the solve ends; the solve works on a copy
+of the session and commits on the plotter's thread only if the session did not change.
 
 Key bindings (chosen not to clash with pyvista's and VTK's own: ``r`` reset camera,
 ``s``/``w`` surface/wireframe, ``b`` pick, ``+``/``-`` line width, ``q``/``e`` close,

@@ -303,7 +303,7 @@ if _QT_ERROR is None:
         actions : dict of str -> QAction
             ``bright``, ``dark``, ``rotate``, ``solve``, ``cancel``, ``undo``, ``redo``,
             ``repeat``, ``clear``, ``open``, ``load_lights``, ``save_lights``,
-            ``screenshot``, ``quit``.
+            ``screenshot``, ``quit``, ``shadows``, ``show_lights``.
         brush : QSpinBox
             Brush radius in pixels.
         lights_panel : LightsPanel
