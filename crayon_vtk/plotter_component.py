@@ -843,11 +843,19 @@ class CrayonComponent:
         return out
 
     def set_lights(self, lights) -> None:
-        """Replace the designer's lights (e.g. loaded from a file) and show them (undoable)."""
+        """Replace the designer's lights and show them (undoable)."""
+        self._change_lights(lambda d: setattr(d, "lights", lights))
+
+    def load_lights(self, path) -> None:
+        """Take a rig file's spotlights and kept scene lights (:meth:`LightDesigner.load`)
+        and show them (the spotlights undoable)."""
+        self._change_lights(lambda d: d.load(path))
+
+    def _change_lights(self, change) -> None:
         d = self._require()
         if self.solving:
             raise InvalidArgumentError("cannot change the lights while a solve is running")
-        d.lights = lights
+        change(d)
         self._sync()
         self.message = f"{len(d.lights)} light(s) set"
         self._update_status()

@@ -41,7 +41,6 @@ from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 from .errors import CrayonError, SolveCancelled
-from .light_file import load_lights
 
 try:  # Qt is an optional dependency (the "qt" extra): fail only when the viewer is used.
     from pyvistaqt import QtInteractor
@@ -934,12 +933,12 @@ if _QT_ERROR is None:
             return True
 
         def load_lights(self, path) -> bool:
-            """Replace the lights by those of a lights JSON file (undoable); refused while a
-            solve runs."""
+            """Replace the lights by those of a lights JSON file (undoable), with the scene
+            lights it kept; refused while a solve runs."""
             if self._refuse_while_busy("Load lights"):
                 return False
             try:
-                self.crayon.set_lights(load_lights(path))
+                self.crayon.load_lights(path)
             except CrayonError as exc:
                 self.show_error("Load lights", f"Cannot load {Path(path).name}:\n{exc}")
                 return False

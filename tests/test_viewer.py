@@ -434,8 +434,23 @@ def test_viewer_opens_several_meshes_as_one_scene(xvfb_display, qtbot, tmp_path)
         d.paint(ids, pen="bright")
         assert win.solve() and win.wait_for_solve()
         assert win.last_result is not None and win.last_result.accepted
+        # the rig reloads with the kept lights where the solve fixed them
+        rig, kept = d.lights, d.fixed_lights
+        assert {f.kind for f in kept} == {"scene"}
+        assert win.save_lights(tmp_path / "rig.json")
     finally:
         _close(win)
+    fresh = CrayonViewer(vtm, designer_options={"backend": "numpy"}, modal_dialogs=False)
+    try:  # a new session of the scene starts from the light kit, following the camera
+        assert {f.kind for f in fresh.designer.fixed_lights} == {"camera", "headlight"}
+        assert fresh.load_lights(tmp_path / "rig.json")
+        assert fresh.designer.lights == rig and fresh.designer.fixed_lights == kept
+        assert len(fresh.lights_panel.fixed_labels) == 5
+        rendered = [light.GetPosition() for light in fresh.plotter.renderer.lights]
+        assert len(rendered) == len(kept) + len(rig)
+        assert np.allclose(rendered[:5], [f.position for f in kept])
+    finally:
+        _close(fresh)
 
 
 def test_viewer_shadows_toggle_and_a_shadow_solve(viewer):
