@@ -15,11 +15,13 @@ from .errors import (
     InvalidLightError,
     InvalidMaterialError,
     InvalidMeshError,
+    InvalidOptionError,
     InvalidPictureError,
     InvalidStrokeError,
     LightFileError,
     SolveCancelled,
     SolveError,
+    WebMessageError,
 )
 
 __version__ = "0.1.0"
@@ -45,6 +47,7 @@ __all__ = [
     "InvalidLightError",
     "InvalidMaterialError",
     "InvalidMeshError",
+    "InvalidOptionError",
     "InvalidPictureError",
     "InvalidStrokeError",
     "LightDesigner",
@@ -56,6 +59,7 @@ __all__ = [
     "SolveOptions",
     "SolveResult",
     "Spotlight",
+    "WebMessageError",
     "load_lights",
     "save_lights",
 ]
@@ -64,8 +68,9 @@ __all__ = [
 #: Submodules reachable as attributes (``cv.render.set_scene_lights``), loaded on first use.
 _SUBMODULES = {
     "backends", "camera", "data", "demo", "designer", "light_file", "light_sphere", "match",
-    "material", "mesh", "objective", "pixel_probe", "problem", "raycast", "render",
-    "sampling", "shading", "solver", "spotlight", "strokes", "target", "visibility", "web",
+    "material", "mesh", "mesh_file", "objective", "picture_file", "pixel_probe", "problem",
+    "raycast", "render", "safe_io", "sampling", "shading", "solver", "spotlight", "strokes",
+    "target", "visibility", "web", "web_guard",
 }  # fmt: skip
 
 
