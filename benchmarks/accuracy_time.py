@@ -91,7 +91,7 @@ BASELINE = Variant("baseline (closed form)", "method", "baseline", baseline=True
 def gpu_available() -> bool:
     """Whether ``make_backend("gpu", n)`` works here (a GL context can be created)."""
     try:
-        from crayon_vtk.backends import make_backend
+        from crayon_vtk.solve.backends import make_backend
 
         backend = make_backend("gpu", 1000)
     except Exception:  # noqa: BLE001 - any failure means: not available
@@ -534,7 +534,7 @@ def plot_time_vs_mesh(path: Path, scaling, exponents) -> None:
 
 def _knob_value(r: Row, knob: str):
     """The value of ``knob`` a row ran with (SolveOptions' default where it did not set it)."""
-    from crayon_vtk.solver import SolveOptions
+    from crayon_vtk.solve.solver import SolveOptions
 
     return r.variant.options.get(knob, getattr(SolveOptions(), knob))
 

@@ -23,10 +23,10 @@ from pathlib import Path
 
 import numpy as np
 
-from crayon_vtk.backends import AUTO_MARGIN, NumpyBackend, size_class
-from crayon_vtk.backends.base import Problem
-from crayon_vtk.material import Material
-from crayon_vtk.shading import Effects, LightArrays
+from crayon_vtk.model.material import Material
+from crayon_vtk.model.shading import Effects, LightArrays
+from crayon_vtk.solve.backends import AUTO_MARGIN, NumpyBackend, size_class
+from crayon_vtk.solve.backends.base import Problem
 
 SIZES = [10_000, 50_000, 200_000, 1_000_000]
 CROSSOVER_SIZES = [256, 512, 1024, 2048, 4096, 8192]
@@ -560,7 +560,7 @@ def report(rows, small_rows, solves, sweep, device, harness=(), terrain=(), auto
     if auto:
         lines += [
             '- `make_backend("auto", n)` times value+grad of both once per size class, at '
-            "the class's smallest problem (`crayon_vtk.backends.measure` at `timed_size`, "
+            "the class's smallest problem (`crayon_vtk.solve.backends.measure` at `timed_size`, "
             f"3 lights, no specular) and takes the GPU where numpy is {AUTO_MARGIN}x slower "
             "or more; here:",
             "",
@@ -605,8 +605,8 @@ def main(argv=None) -> int:
     args = ap.parse_args(argv)
 
     import crayon_vtk as cv
-    from crayon_vtk.backends import measure, timed_size
-    from crayon_vtk.backends.gpu import GpuBackend, gl_version
+    from crayon_vtk.solve.backends import measure, timed_size
+    from crayon_vtk.solve.backends.gpu import GpuBackend, gl_version
 
     gpu = GpuBackend()
     device = f"{gpu.window.GetClassName()}, OpenGL %d.%d" % gl_version(gpu.window)

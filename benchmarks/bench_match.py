@@ -33,8 +33,8 @@ import numpy as np
 import pyvista as pv
 
 import crayon_vtk as cv
-from crayon_vtk.match import LUMA, match_image
-from crayon_vtk.render import mesh_actor, set_scene_lights
+from crayon_vtk.model.render import mesh_actor, set_scene_lights
+from crayon_vtk.session.match import LUMA, match_image
 
 from .harness import front_facing, ground_truth_rig, prepared_mesh
 
@@ -105,7 +105,7 @@ def run_case(name: str, seed: int, tones=True) -> dict:
         tone=(res.tone.gain, res.tone.gamma),
     )
     if tones:
-        from crayon_vtk.match import sample_picture
+        from crayon_vtk.session.match import sample_picture
 
         ids = sample_picture(pm, picture / 255.0, camera=cam, window_size=WINDOW).ids
         c_plain = np.clip(d.intensities(camera=cam)[ids], 0, 1)

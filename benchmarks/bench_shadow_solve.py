@@ -20,8 +20,8 @@ import numpy as np
 import pyvista as pv
 
 import crayon_vtk as cv
-from crayon_vtk.pixel_probe import read_vertex_pixels
-from crayon_vtk.spotlight import luminance
+from crayon_vtk.model.pixel_probe import read_vertex_pixels
+from crayon_vtk.model.spotlight import luminance
 
 from .scenarios import load_mesh
 

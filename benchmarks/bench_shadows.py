@@ -7,7 +7,7 @@ Run: ``python -m benchmarks.bench_shadows [--repeats N] [--quick]``. Writes
    exponential map) and of sampling it at every vertex, per mesh size and resolution;
 2. the model (``ShadowMaps`` + ``shade(shadow=)``) against VTK's own ``enable_shadows()``
    pixels at the visible vertices: the test scenes and seeded random grazing spotlights;
-3. a numpy-backend solve with a :class:`~crayon_vtk.shadow_map.ShadowTerm` attached to its
+3. a numpy-backend solve with a :class:`~crayon_vtk.model.shadow_map.ShadowTerm` attached to its
    problem (``Problem.shadows``), with the column cache's tolerance on and off, against the
    same solve without shadows: bakes per solve and seconds.
 """
@@ -24,10 +24,10 @@ import numpy as np
 import pyvista as pv
 
 import crayon_vtk as cv
-import crayon_vtk.designer as designer_module
+import crayon_vtk.session.designer as designer_module
 from benchmarks.scenarios import load_mesh, scripted_inputs
-from crayon_vtk.shading import LightArrays
-from crayon_vtk.shadow_map import ShadowMaps, ShadowTerm
+from crayon_vtk.model.shading import LightArrays
+from crayon_vtk.model.shadow_map import ShadowMaps, ShadowTerm
 from tests.test_shadows import SCENES, _scene_mesh, compare
 
 RESULTS = Path(__file__).parent / "results" / "shadows.md"
@@ -275,7 +275,7 @@ def report(bakes, fidelity, agree, ablation, solves, args) -> str:
         f"{args.repeats} repeats, medians. Regenerate: `python -m benchmarks.bench_shadows`.",
         "",
         "What VTK 9.7 computes (read from `vtkShadowMapBakerPass.cxx` / `vtkShadowMapPass.cxx`, "
-        "modelled in `crayon_vtk/shadow_map.py`, checked below against its pixels):",
+        "modelled in `crayon_vtk/model/shadow_map.py`, checked below against its pixels):",
         "",
         "- a map per switched-on light except the headlight and positional lights with a cone "
         ">= 90 degrees (directional lights, pyvista's 4 camera lights included, get one);",

@@ -72,7 +72,7 @@ def _central_differences():
 
 
 def _no_barrier():
-    from crayon_vtk.objective import Objective
+    from crayon_vtk.solve.objective import Objective
 
     init = Objective.__init__
 
@@ -84,7 +84,7 @@ def _no_barrier():
 
 def _solve_default(**changes):
     def apply():
-        from crayon_vtk.solver import SolveOptions
+        from crayon_vtk.solve.solver import SolveOptions
 
         names = [f.name for f in dataclasses.fields(SolveOptions)]
         defaults = list(SolveOptions.__init__.__defaults__)

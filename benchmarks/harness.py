@@ -241,7 +241,7 @@ def front_facing(prepared, eye) -> np.ndarray:
 def visible_from(prepared, ids, eye) -> np.ndarray:
     """(len(ids),) bool: the segment from the vertex (nudged along its normal) to the eye is
     free."""
-    from crayon_vtk.raycast import first_hits
+    from crayon_vtk.model.raycast import first_hits
 
     ids = np.asarray(ids, dtype=int)
     eps = 1e-4 * prepared.diagonal
@@ -442,7 +442,7 @@ def run_solver(case: Case, backend: str = "numpy", label: str | None = None, **o
     case : Case
     backend : {"numpy", "gpu"}
     label : str, optional, name in the metrics (default: the method)
-    **options : :class:`crayon_vtk.solver.SolveOptions` fields
+    **options : :class:`crayon_vtk.solve.solver.SolveOptions` fields
 
     Returns
     -------

@@ -7,8 +7,8 @@ pixels VTK draws (issue 12, item 4).
 Rendering
     Exactly as the project renders: an offscreen ``pv.Plotter`` of :data:`WINDOW` pixels with
     multisampling and anti-aliasing off, the prepared mesh through
-    :func:`crayon_vtk.render.mesh_actor` with the material, the lights through
-    :func:`crayon_vtk.render.set_scene_lights`, a black background, and the camera at the
+    :func:`crayon_vtk.model.render.mesh_actor` with the material, the lights through
+    :func:`crayon_vtk.model.render.set_scene_lights`, a black background, and the camera at the
     designer's ``eye`` looking at the prepared mesh's centre with pyvista's default view up
     ``(0, 0, 1)``, the view angle of :func:`view_angle_to_fit` (30 degrees or wider, so the
     whole model is in the picture), clipping range reset to the model. The
@@ -83,8 +83,8 @@ import numpy as np
 import pyvista as pv
 
 from crayon_vtk.errors import InvalidArgumentError
-from crayon_vtk.material import Material
-from crayon_vtk.render import mesh_actor, set_scene_lights
+from crayon_vtk.model.material import Material
+from crayon_vtk.model.render import mesh_actor, set_scene_lights
 
 #: Render size (width, height) in pixels.
 WINDOW = (400, 400)

@@ -28,15 +28,15 @@ __version__ = "0.1.0"
 
 #: Public name -> the module that defines it.
 _LAZY = {
-    "Effects": ".shading",
-    "LightDesigner": ".designer",
-    "Material": ".material",
-    "PreparedMesh": ".mesh",
-    "SolveOptions": ".solver",
-    "SolveResult": ".solver",
-    "Spotlight": ".spotlight",
-    "load_lights": ".light_file",
-    "save_lights": ".light_file",
+    "Effects": ".model.shading",
+    "LightDesigner": ".session.designer",
+    "Material": ".model.material",
+    "PreparedMesh": ".model.mesh",
+    "SolveOptions": ".solve.solver",
+    "SolveResult": ".solve.solver",
+    "Spotlight": ".model.spotlight",
+    "load_lights": ".exchange.light_file",
+    "save_lights": ".exchange.light_file",
 }
 
 __all__ = [
@@ -65,12 +65,25 @@ __all__ = [
 ]
 
 
-#: Submodules reachable as attributes (``cv.render.set_scene_lights``), loaded on first use.
+#: The parts of the package (see docs/architecture.md), lowest first.
+PARTS = ("files", "model", "exchange", "solve", "session", "ui")
+#: Modules reachable as attributes (``cv.render.set_scene_lights``), loaded on first use: the
+#: name a script uses -> where it lives.
 _SUBMODULES = {
-    "backends", "camera", "data", "demo", "designer", "light_file", "light_sphere", "match",
-    "material", "mesh", "mesh_file", "objective", "picture_file", "pixel_probe", "problem",
-    "raycast", "render", "safe_io", "sampling", "shading", "solver", "spotlight", "strokes",
-    "target", "visibility", "web", "web_guard",
+    **{part: f".{part}" for part in PARTS},
+    **{m: f".files.{m}" for m in ("mesh_file", "picture_file", "safe_io")},
+    **{m: f".model.{m}" for m in (
+        "appearance", "camera", "material", "mesh", "pixel_probe", "raycast", "render",
+        "scene", "scene_lights", "shading", "shadow_map", "spotlight", "strokes",
+    )},
+    "light_file": ".exchange.light_file",
+    **{m: f".solve.{m}" for m in (
+        "backends", "light_sphere", "objective", "problem", "sampling", "solver", "target",
+        "visibility",
+    )},
+    **{m: f".session.{m}" for m in ("designer", "match")},
+    **{m: f".ui.{m}" for m in ("overlays", "plotter_component", "viewer", "web", "web_guard")},
+    **{m: f".{m}" for m in ("cli", "data", "demo", "errors")},
 }  # fmt: skip
 
 
@@ -78,7 +91,7 @@ def __getattr__(name: str):
     if name in _LAZY:
         value = getattr(import_module(_LAZY[name], __name__), name)
     elif name in _SUBMODULES:
-        value = import_module(f".{name}", __name__)
+        value = import_module(_SUBMODULES[name], __name__)
     else:
         raise AttributeError(f"module 'crayon_vtk' has no attribute {name!r}")
     globals()[name] = value  # later look-ups skip this hook

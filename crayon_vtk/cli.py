@@ -44,7 +44,7 @@ def main(argv=None) -> int:
 
             run_demo(mesh=args.mesh, out_dir=args.out, method=args.method, show=args.show)
             return 0
-        from .viewer import run_viewer
+        from .ui.viewer import run_viewer
 
         meshes = args.mesh
         return run_viewer(meshes[0] if len(meshes) == 1 else (meshes or None))
@@ -68,7 +68,7 @@ def _add_serve(sub) -> None:
 
 
 def _run_serve(args) -> int:
-    from .web import main as serve_main
+    from .ui.web import main as serve_main
 
     return serve_main(args.mesh, host=args.host, port=args.port)
 
@@ -99,8 +99,8 @@ def run_match(args) -> int:
     """``crayon-vtk match``: match, then write lights.json and match.png into ``args.out``."""
     from pathlib import Path
 
-    from . import LightDesigner
-    from .match import read_camera_file, read_picture, render_view, side_by_side
+    from .session.designer import LightDesigner
+    from .session.match import read_camera_file, read_picture, render_view, side_by_side
 
     camera, size = read_camera_file(args.camera)
     picture = read_picture(args.picture)

@@ -14,7 +14,7 @@ BLUE = (0.15, 0.35, 1.0)
 
 
 def _view(designer, window_size, lights=None):
-    from .render import set_scene_lights
+    from .model.render import set_scene_lights
 
     p = pv.Plotter(off_screen=True, window_size=window_size)
     p.ren_win.SetMultiSamples(0)
@@ -31,8 +31,8 @@ def scripted_strokes(designer, plotter, window_size):
     """A bright stroke over a dim visible region and a dark one over a lit region far from
     it (the two pens do not touch), as screen polylines through the same code path as mouse
     drags."""
-    from .camera import world_to_display
-    from .pixel_probe import read_vertex_pixels
+    from .model.camera import world_to_display
+    from .model.pixel_probe import read_vertex_pixels
 
     pm = designer.prepared
     vp = read_vertex_pixels(plotter, pm.points, pm.normals, plotter.camera.position, pm.faces)
@@ -68,8 +68,8 @@ def run_demo(
 
         info = run_demo(out_dir=tempfile.mkdtemp(), window_size=(240, 240))
     """
-    from . import LightDesigner
     from .data import frog_skeleton
+    from .session.designer import LightDesigner
 
     t0 = time.perf_counter()
     out_dir = Path(out_dir)

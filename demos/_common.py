@@ -16,8 +16,8 @@ from vtkmodules.util.numpy_support import vtk_to_numpy
 from vtkmodules.vtkCommonCore import vtkFloatArray
 
 import crayon_vtk as cv
-from crayon_vtk.camera import world_to_display
-from crayon_vtk.render import set_scene_lights
+from crayon_vtk.model.camera import world_to_display
+from crayon_vtk.model.render import set_scene_lights
 
 #: picture width and height in pixels; CRAYON_DEMO_SIZE makes the CI smoke test cheaper
 DEFAULT_SIZE = int(os.environ.get("CRAYON_DEMO_SIZE", "480"))

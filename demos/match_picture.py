@@ -29,7 +29,7 @@ import numpy as np
 import pyvista as pv
 
 import crayon_vtk as cv
-from crayon_vtk.match import match_image, render_view, side_by_side, write_camera_file
+from crayon_vtk.session.match import match_image, render_view, side_by_side, write_camera_file
 
 BACKGROUND = (0.25, 0.27, 0.3)
 

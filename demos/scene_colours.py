@@ -32,7 +32,7 @@ from _common import save_sheet
 from scipy.spatial.transform import Rotation
 
 import crayon_vtk as cv
-from crayon_vtk.pixel_probe import read_vertex_pixels
+from crayon_vtk.model.pixel_probe import read_vertex_pixels
 
 ap = argparse.ArgumentParser(description=(__doc__ or "").strip().split("\n")[0])
 ap.add_argument("--meshes", nargs=3, help="three mesh files (default: embedded meshes)")

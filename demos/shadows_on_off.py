@@ -33,9 +33,9 @@ from _common import save_sheet
 
 import crayon_vtk as cv
 from crayon_vtk.data import plate_under
-from crayon_vtk.pixel_probe import read_vertex_pixels
-from crayon_vtk.raycast import first_hits
-from crayon_vtk.spotlight import luminance
+from crayon_vtk.model.pixel_probe import read_vertex_pixels
+from crayon_vtk.model.raycast import first_hits
+from crayon_vtk.model.spotlight import luminance
 
 ap = argparse.ArgumentParser(description=(__doc__ or "").strip().split("\n")[0])
 ap.add_argument("--mesh", help="a mesh file (default: the embedded frog skeleton)")

@@ -44,8 +44,8 @@ def mesh_path(name: str) -> Path:
 @pytest.fixture(scope="session")
 def gl_context():
     """Skip (fail under CI=true) when no offscreen OpenGL context can be created."""
-    from crayon_vtk.backends.gpu import _offscreen_window, _require_context
     from crayon_vtk.errors import BackendUnavailableError
+    from crayon_vtk.solve.backends.gpu import _offscreen_window, _require_context
 
     window = _offscreen_window()
     try:
@@ -180,7 +180,7 @@ def assert_backends_agree(gpu, problem, rig, *, grad_rel: float, terms_rel: floa
     """The GPU pass and numpy on one problem and rig: data terms, intensities (1e-4) and
     every gradient field (relative to its largest entry) agree; the gradient at softness
     0.05 and abs_eps 1e-3, the solver's first stage."""
-    from crayon_vtk.backends.numpy_backend import NumpyBackend
+    from crayon_vtk.solve.backends.numpy_backend import NumpyBackend
 
     ref = NumpyBackend()
     ref.set_problem(problem)

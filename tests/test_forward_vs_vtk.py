@@ -7,8 +7,8 @@ import pytest
 import pyvista as pv
 
 import crayon_vtk as cv
-from crayon_vtk.camera import world_to_display
-from crayon_vtk.pixel_probe import read_vertex_pixels
+from crayon_vtk.model.camera import world_to_display
+from crayon_vtk.model.pixel_probe import read_vertex_pixels
 
 W = 600
 MIN_EDGE_PX = (

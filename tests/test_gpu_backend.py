@@ -1,4 +1,4 @@
-"""The GPU objective pass (crayon_vtk.backends.gpu) agrees with the numpy reference.
+"""The GPU objective pass (crayon_vtk.solve.backends.gpu) agrees with the numpy reference.
 
 Agreement is checked on real meshes with random rigs, for every combination of the
 specular, cone and attenuation terms and for the hard (softness 0) and smoothed spot edge,
@@ -21,12 +21,12 @@ import sys
 import numpy as np
 import pytest
 
-import crayon_vtk.backends as backends
+import crayon_vtk.solve.backends as backends
 from crayon_vtk import Material, PreparedMesh
-from crayon_vtk.backends import NumpyBackend, make_backend
-from crayon_vtk.backends.base import Problem
 from crayon_vtk.errors import BackendUnavailableError, InvalidArgumentError
-from crayon_vtk.shading import Effects, Frame, LightArrays
+from crayon_vtk.model.shading import Effects, Frame, LightArrays
+from crayon_vtk.solve.backends import NumpyBackend, make_backend
+from crayon_vtk.solve.backends.base import Problem
 
 REL_TERMS = 1e-5  # data terms, relative
 #: gradient, per field, relative to its largest |component|: measured <= 9e-6 (pelvis, every
@@ -172,7 +172,7 @@ COMBOS = [
 # -- fixtures ----------------------------------------------------------------------------
 @pytest.fixture(scope="module")
 def gpu():
-    from crayon_vtk.backends.gpu import GpuBackend
+    from crayon_vtk.solve.backends.gpu import GpuBackend
 
     try:
         backend = GpuBackend()
@@ -246,7 +246,7 @@ def test_gradient_agrees_with_numpy(gpu, geometry, combo, m, abs_eps):
 
 @pytest.mark.gl
 def test_gradient_with_more_lights_than_one_shading_pass(gpu, geometry):
-    from crayon_vtk.backends.gpu import MAX_LIGHTS
+    from crayon_vtk.solve.backends.gpu import MAX_LIGHTS
 
     points, normals = geometry("stanford_bunny.ply")
     compare_gradients(gpu, points, normals, 3, (True, True, True, 0.05), MAX_LIGHTS + 4, 1e-3)
@@ -272,7 +272,7 @@ def test_gradient_matches_finite_differences_of_the_gpu_value(gpu, geometry):
 
 def soft_spot_rig(rng, cones_deg) -> LightArrays:
     """The solver's soft spots (exponent tied to the cone, up to 128) on a 1.2 shell."""
-    from crayon_vtk.spotlight import soft_exponent
+    from crayon_vtk.model.spotlight import soft_exponent
 
     m = len(cones_deg)
     pos = rng.normal(size=(m, 3))
@@ -367,7 +367,7 @@ def _child_main(mesh_file: str) -> None:
     """OSMesa child: assert agreement for every combination, print a JSON report."""
     import pyvista as pv
 
-    from crayon_vtk.backends.gpu import GpuBackend
+    from crayon_vtk.solve.backends.gpu import GpuBackend
 
     points, normals = local_geometry(pv.read(mesh_file))
     gpu = GpuBackend()
@@ -388,7 +388,7 @@ def _child_main(mesh_file: str) -> None:
 @pytest.mark.gl
 @pytest.mark.parametrize("m", [17, 33])
 def test_more_lights_than_one_pass_holds(gpu, geometry, m):
-    from crayon_vtk.backends.gpu import MAX_LIGHTS
+    from crayon_vtk.solve.backends.gpu import MAX_LIGHTS
 
     assert m > MAX_LIGHTS  # 17: two passes, 33: three (ping-pong accumulation)
     points, normals = geometry("pelvis_left_vhf.ply")
@@ -457,7 +457,7 @@ def _handles(backend):
 
 @pytest.mark.gl
 def test_textures_are_reused_and_released(geometry):
-    from crayon_vtk.backends.gpu import GpuBackend
+    from crayon_vtk.solve.backends.gpu import GpuBackend
 
     points, normals = geometry("pelvis_left_vhf.ply")
     rng = np.random.default_rng(3)
@@ -498,7 +498,7 @@ def _lit_plotter(plotter, points_mesh):
 
 @pytest.mark.gl
 def test_in_plotter_window_leaves_the_picture_unchanged(plotter, real_mesh, geometry, gpu):
-    from crayon_vtk.backends.gpu import GpuBackend
+    from crayon_vtk.solve.backends.gpu import GpuBackend
 
     _lit_plotter(plotter, real_mesh("pelvis_left_vhf.ply"))
     before = plotter.screenshot(return_img=True)
@@ -533,7 +533,7 @@ def test_in_plotter_window_leaves_the_picture_unchanged(plotter, real_mesh, geom
 def test_plotter_close_releases_the_backend(real_mesh, geometry):
     import pyvista as pv
 
-    from crayon_vtk.backends.gpu import GpuBackend
+    from crayon_vtk.solve.backends.gpu import GpuBackend
 
     points, normals = geometry("pelvis_left_vhf.ply")
     rng = np.random.default_rng(5)
@@ -651,7 +651,7 @@ def test_make_backend_gpu_has_gradients(gpu):
 
 @pytest.mark.gl
 def test_available_backends_lists_gpu(gpu):
-    from crayon_vtk.backends import available_backends
+    from crayon_vtk.solve.backends import available_backends
 
     assert available_backends() == ["numpy", "gpu"]
 
@@ -695,7 +695,7 @@ def test_old_gl_context_is_refused_with_the_reason(tmp_path):
     code = (
         "import logging, sys\n"
         "logging.basicConfig(level=logging.INFO, stream=sys.stdout)\n"
-        "from crayon_vtk.backends import make_backend\n"
+        "from crayon_vtk.solve.backends import make_backend\n"
         "from crayon_vtk.errors import BackendUnavailableError\n"
         "try:\n"
         "    make_backend('gpu', 10**6)\n"
@@ -832,11 +832,11 @@ def test_shadow_factors_in_the_pass_agree_with_numpy(gpu, geometry, m):
 @pytest.mark.gl
 @pytest.mark.parametrize("m", [2, 5, 18])
 def test_per_vertex_colours_in_the_pass_agree_with_numpy(gpu, geometry, m):
-    """A user's scene (crayon_vtk.appearance.Appearance: per-vertex colours, base and
+    """A user's scene (crayon_vtk.model.appearance.Appearance: per-vertex colours, base and
     specular power) under coloured lights: the pass gives numpy's luminance and gradient."""
     import dataclasses
 
-    from crayon_vtk.appearance import Appearance
+    from crayon_vtk.model.appearance import Appearance
 
     points, normals = geometry("pelvis_left_vhf.ply")
     rng = np.random.default_rng(60 + m)

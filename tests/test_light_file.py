@@ -13,9 +13,9 @@ from pathlib import Path
 import pytest
 
 from crayon_vtk import LightFileError, Spotlight, load_lights, save_lights
-from crayon_vtk.light_file import MAX_FILE_BYTES, MAX_LIGHTS, load_fixed_lights
-from crayon_vtk.safe_io import atomic_write, read_regular
-from crayon_vtk.scene_lights import FixedLight
+from crayon_vtk.exchange.light_file import MAX_FILE_BYTES, MAX_LIGHTS, load_fixed_lights
+from crayon_vtk.files.safe_io import atomic_write, read_regular
+from crayon_vtk.model.scene_lights import FixedLight
 
 from .conftest import ROOT
 

@@ -10,8 +10,8 @@ import pyvista as pv
 
 import crayon_vtk as cv
 from benchmarks import look
-from crayon_vtk.camera import world_to_display
 from crayon_vtk.errors import InvalidArgumentError
+from crayon_vtk.model.camera import world_to_display
 
 #: Eye above and in front of the unit plane z = 0 (x, y in [-1, 1]).
 EYE = np.array([0.0, -1.5, 2.5])

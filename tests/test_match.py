@@ -11,7 +11,7 @@ import pyvista as pv
 import crayon_vtk as cv
 from crayon_vtk.cli import main
 from crayon_vtk.errors import InvalidPictureError
-from crayon_vtk.match import (
+from crayon_vtk.session.match import (
     camera_from_position,
     estimate_tone,
     match_image,

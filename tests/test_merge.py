@@ -8,7 +8,7 @@ import pytest
 import pyvista as pv
 
 import crayon_vtk as cv
-from crayon_vtk.solver import light_reach, merge_lights, merge_pair, within_reach
+from crayon_vtk.solve.solver import light_reach, merge_lights, merge_pair, within_reach
 
 
 def _spot(pos, intensity, focal=(0.0, 0.0, 0.0), cone=30.0):

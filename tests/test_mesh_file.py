@@ -13,8 +13,8 @@ import pytest
 import pyvista as pv
 
 from crayon_vtk import InvalidMeshError, PreparedMesh
-from crayon_vtk.mesh_file import check_ply, read_mesh_file
-from crayon_vtk.scene import read_parts
+from crayon_vtk.files.mesh_file import check_ply, read_mesh_file
+from crayon_vtk.model.scene import read_parts
 
 from .conftest import ROOT, mesh_path
 
@@ -75,7 +75,7 @@ def test_the_real_mesh_reads_unchanged(sacrum):
 TRUNCATED_CHILD = r"""
 import sys
 from crayon_vtk import InvalidMeshError, PreparedMesh
-from crayon_vtk.scene import read_parts
+from crayon_vtk.model.scene import read_parts
 for reader in (PreparedMesh, read_parts):
     try:
         reader(sys.argv[1])

@@ -86,7 +86,7 @@ def test_server_backend_paints_and_keeps_the_camera(kernel):
 
 def test_client_mode_is_refused_with_a_reason(kernel):
     with pytest.raises(AssertionError, match="WebRenderingError: painting needs server rendering"):
-        kernel("import crayon_vtk.web as web\nweb.show(pl, mode='client')")
+        kernel("import crayon_vtk.ui.web as web\nweb.show(pl, mode='client')")
 
 
 def test_panel_beside_the_view_paints_from_the_browser(kernel, driver):  # noqa: F811
@@ -95,7 +95,7 @@ def test_panel_beside_the_view_paints_from_the_browser(kernel, driver):  # noqa:
     from selenium.webdriver.support.ui import WebDriverWait
 
     out = kernel(
-        "import crayon_vtk.web as web\n"
+        "import crayon_vtk.ui.web as web\n"
         "panel = web.show(pl, width=400, height=300)\n"
         "pl.crayon.set_pen(None)\n"
         "pl.crayon.report('panel shown')\n"  # no stale stroke message from an earlier test

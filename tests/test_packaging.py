@@ -84,7 +84,8 @@ def test_wheel_declares_entry_points(wheel):
         ep = next(n for n in z.namelist() if n.endswith("entry_points.txt"))
         text = z.read(ep).decode()
     assert (
-        "[pyvista.plotter_components]" in text and "crayon = crayon_vtk.plotter_component" in text
+        "[pyvista.plotter_components]" in text
+        and "crayon = crayon_vtk.ui.plotter_component" in text
     )
     assert "crayon-vtk = crayon_vtk.cli:main" in text
 

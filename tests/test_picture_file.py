@@ -17,8 +17,8 @@ import numpy as np
 import pytest
 
 from crayon_vtk.errors import InvalidArgumentError, InvalidPictureError
-from crayon_vtk.match import read_camera_file
-from crayon_vtk.picture_file import MAX_PICTURE_PIXELS, read_picture_file
+from crayon_vtk.files.picture_file import MAX_PICTURE_PIXELS, read_picture_file
+from crayon_vtk.session.match import read_camera_file
 
 Image = pytest.importorskip("PIL.Image")
 FORMATS = ("png", "jpeg", "bmp", "tiff")
@@ -74,7 +74,7 @@ def test_a_truncated_png_does_not_take_the_process_down(tmp_path, pixels):
     code = textwrap.dedent(
         f"""
         import crayon_vtk as cv
-        from crayon_vtk.match import read_picture
+        from crayon_vtk.session.match import read_picture
         try:
             read_picture({str(cut)!r})
         except cv.InvalidPictureError as exc:

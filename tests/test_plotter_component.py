@@ -16,9 +16,9 @@ import pytest
 import pyvista as pv
 
 import crayon_vtk as cv
-from crayon_vtk.camera import world_to_display
-from crayon_vtk.pixel_probe import read_vertex_pixels
-from crayon_vtk.plotter_component import MARK_OFFSET, CrayonComponent
+from crayon_vtk.model.camera import world_to_display
+from crayon_vtk.model.pixel_probe import read_vertex_pixels
+from crayon_vtk.ui.plotter_component import MARK_OFFSET, CrayonComponent
 
 from .conftest import mesh_path
 
@@ -104,7 +104,7 @@ def test_entry_point_attaches_without_import():
         env={**os.environ, "PYTHONWARNINGS": "ignore"},
     )
     assert out.returncode == 0, out.stderr[-2000:]
-    assert out.stdout.split() == ["crayon_vtk.plotter_component", "CrayonComponent", "True"]
+    assert out.stdout.split() == ["crayon_vtk.ui.plotter_component", "CrayonComponent", "True"]
 
 
 def test_enable_adds_mesh_glyphs_and_scene_lights(scene):

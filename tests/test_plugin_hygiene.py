@@ -205,13 +205,19 @@ def first_access_modules():
 
 def test_first_access_loads_no_qt_gpu_backend_or_whole_vtk(first_access_modules):
     new = first_access_modules
-    assert "crayon_vtk.plotter_component" in new
+    assert "crayon_vtk.ui.plotter_component" in new
     assert "vtk" not in new  # only the vtkmodules.* classes used
-    unwanted = ("crayon_vtk.backends.gpu", "crayon_vtk.viewer", "PyQt6", "qtpy", "pyvistaqt")
+    unwanted = (
+        "crayon_vtk.solve.backends.gpu",
+        "crayon_vtk.ui.viewer",
+        "PyQt6",
+        "qtpy",
+        "pyvistaqt",
+    )
     assert not [m for m in new if m.startswith(unwanted)]
 
 
 def test_first_access_loads_no_scipy(first_access_modules):
     new = first_access_modules
     assert not [m for m in new if m == "scipy" or m.startswith("scipy.")]
-    assert "crayon_vtk.designer" not in new
+    assert "crayon_vtk.session.designer" not in new

@@ -10,10 +10,10 @@ import pyvista as pv
 from scipy.spatial.transform import Rotation
 
 import crayon_vtk as cv
-from crayon_vtk.pixel_probe import read_vertex_pixels
-from crayon_vtk.scene import SceneWarning, UnsupportedSceneError, read_scene
-from crayon_vtk.spotlight import luminance
-from crayon_vtk.target import MIN_ALBEDO, build_target
+from crayon_vtk.model.pixel_probe import read_vertex_pixels
+from crayon_vtk.model.scene import SceneWarning, UnsupportedSceneError, read_scene
+from crayon_vtk.model.spotlight import luminance
+from crayon_vtk.solve.target import MIN_ALBEDO, build_target
 
 from .conftest import assert_backends_agree, mesh_path
 
@@ -219,7 +219,7 @@ def test_camera_lights_fixed_in_the_scene_after_a_solve(solved_scene):
 
 
 def test_save_keeps_the_fixed_lights(solved_scene, tmp_path):
-    from crayon_vtk.light_file import load_fixed_lights
+    from crayon_vtk.exchange.light_file import load_fixed_lights
 
     d = solved_scene["designer"]
     path = d.save(tmp_path / "rig.json")
@@ -360,8 +360,8 @@ def test_target_falls_off_over_the_painted_part_only():
 def test_exposure_cap_is_where_a_colour_channel_clips():
     """VTK clamps each channel: the over-exposure penalty starts where a coloured vertex's
     brightest channel reaches 1 (below a luminance of 1), and at 1 on a white one."""
-    from crayon_vtk.appearance import Appearance
-    from crayon_vtk.problem import build_problem
+    from crayon_vtk.model.appearance import Appearance
+    from crayon_vtk.solve.problem import build_problem
 
     d = cv.LightDesigner(pv.Sphere())
     d.paint(range(10), pen="bright")
@@ -464,8 +464,8 @@ def test_plotter_crayon_enable_without_mesh_keeps_the_scene():
 def test_the_gpu_pass_models_the_scene_s_colours(solved_scene):
     """The scene's problem (per-vertex colours, the light kit in the base term) on the GPU
     pass: numpy's value, intensities and gradient; and a GPU solve of the same strokes."""
-    from crayon_vtk.backends.gpu import GpuBackend
-    from crayon_vtk.shading import LightArrays
+    from crayon_vtk.model.shading import LightArrays
+    from crayon_vtk.solve.backends.gpu import GpuBackend
 
     d = solved_scene["designer"]
     problem = d._backend_obj.problem

@@ -7,7 +7,7 @@ import pytest
 import pyvista as pv
 
 import crayon_vtk as cv
-from crayon_vtk.shading import Effects, Frame, LightArrays, shade
+from crayon_vtk.model.shading import Effects, Frame, LightArrays, shade
 
 
 def random_scene(rng, n=60, m=3, spot=True):

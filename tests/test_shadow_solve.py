@@ -8,9 +8,9 @@ import pytest
 import pyvista as pv
 
 import crayon_vtk as cv
-from crayon_vtk.pixel_probe import read_vertex_pixels
-from crayon_vtk.scene import has_shadow_pass
-from crayon_vtk.spotlight import luminance
+from crayon_vtk.model.pixel_probe import read_vertex_pixels
+from crayon_vtk.model.scene import has_shadow_pass
+from crayon_vtk.model.spotlight import luminance
 
 from .conftest import assert_backends_agree, mesh_path
 
@@ -130,7 +130,7 @@ def test_stroke_in_a_cast_shadow_is_met_on_vtk_s_shadowed_pixels(shadowed_scene)
 
 
 def test_a_scene_without_shadows_bakes_no_map_and_casts_no_ray(monkeypatch):
-    import crayon_vtk.visibility as visibility
+    import crayon_vtk.solve.visibility as visibility
 
     def no_rays(*args, **kwargs):
         raise AssertionError("a shadowless solve cast rays")
@@ -168,8 +168,8 @@ def test_the_gpu_pass_sees_the_same_shadows(shadowed_scene):
     pass gives numpy's value, intensities and gradient, and its solve meets the stroke.
     (The two solves may end in different rigs: the staged solve is sensitive to float32
     rounding, benchmarks/results/backends.md.)"""
-    from crayon_vtk.backends.gpu import GpuBackend
-    from crayon_vtk.shading import LightArrays
+    from crayon_vtk.model.shading import LightArrays
+    from crayon_vtk.solve.backends.gpu import GpuBackend
 
     _, d0, pixels, aware, blind = shadowed_scene
     pm = d0.prepared
@@ -268,7 +268,7 @@ def test_shadow_aware_beats_shadow_blind_under_the_model(model, blind_misses):
     light lands in the bones' shadow (met 0.84 where it claims 1.0); under the skull the
     converged blind solve finds the side light too (met 1.0; 0.11 with the looser stopping
     test of SolveOptions.tol 3e-6), so there it is only not better."""
-    from crayon_vtk.raycast import first_hits
+    from crayon_vtk.model.raycast import first_hits
 
     build = on_a_plate(model())
     p = build()
@@ -312,7 +312,7 @@ def test_bin_visibility_is_cast_once_per_solve(monkeypatch):
     """The rays of the sphere's visibility do not depend on the rig: every scoring of the
     sphere in one solve (again after each light the greedy stage keeps, and for fill
     lights) reuses them."""
-    import crayon_vtk.visibility as visibility
+    import crayon_vtk.solve.visibility as visibility
 
     calls = []
     real = visibility.bin_visibility
@@ -330,7 +330,7 @@ def test_bin_visibility_is_cast_once_per_solve(monkeypatch):
         d.paint(
             np.flatnonzero(np.linalg.norm(pm.points - tip, axis=1) < 0.04 * pm.diagonal), pen=pen
         )
-    from crayon_vtk.problem import SolveProblem
+    from crayon_vtk.solve.problem import SolveProblem
 
     scored = []
     real_score = SolveProblem.score_sphere

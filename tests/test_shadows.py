@@ -1,4 +1,5 @@
-"""VTK's shadow-map factor, modelled: crayon_vtk.shadow_map against ``enable_shadows()`` pixels."""
+"""VTK's shadow-map factor, modelled: crayon_vtk.model.shadow_map against
+``enable_shadows()`` pixels."""
 
 from __future__ import annotations
 
@@ -12,10 +13,10 @@ import pytest
 import pyvista as pv
 
 import crayon_vtk as cv
-from crayon_vtk.pixel_probe import read_vertex_pixels
-from crayon_vtk.render import mesh_actor, set_scene_lights
-from crayon_vtk.shading import Effects, Frame, LightArrays, shade
-from crayon_vtk.shadow_map import ShadowMaps, ShadowTerm, creates_shadow, prop_bounds
+from crayon_vtk.model.pixel_probe import read_vertex_pixels
+from crayon_vtk.model.render import mesh_actor, set_scene_lights
+from crayon_vtk.model.shading import Effects, Frame, LightArrays, shade
+from crayon_vtk.model.shadow_map import ShadowMaps, ShadowTerm, creates_shadow, prop_bounds
 
 W = 600
 MATERIAL = cv.Material(ambient=0.1, diffuse=0.7, specular=0.2, specular_power=15)

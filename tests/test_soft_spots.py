@@ -9,9 +9,9 @@ import pytest
 import pyvista as pv
 
 import crayon_vtk as cv
-from crayon_vtk.light_file import lights_to_json, parse_lights
-from crayon_vtk.render import mesh_actor, set_scene_lights
-from crayon_vtk.spotlight import (
+from crayon_vtk.exchange.light_file import lights_to_json, parse_lights
+from crayon_vtk.model.render import mesh_actor, set_scene_lights
+from crayon_vtk.model.spotlight import (
     MAX_EXPONENT,
     MIN_SOFT_CONE_DEG,
     SOFT_EDGE,
@@ -185,8 +185,8 @@ def test_the_optimisers_model_follows_a_soft_spots_moved_cone(cone_to):
     """While the optimiser moves a soft spot's cone, the model it minimises uses the
     exponent of the new cone (soft_exponent), the one the exported light carries: the
     shading of RigParameters.arrays equals the shading of the exported spotlight."""
-    from crayon_vtk.objective import RigParameters
-    from crayon_vtk.shading import Effects, Frame, LightArrays, shade
+    from crayon_vtk.model.shading import Effects, Frame, LightArrays, shade
+    from crayon_vtk.solve.objective import RigParameters
 
     frame = Frame(np.zeros(3), 1.0)
     start = cv.Spotlight.soft(position=(0.0, 0.3, 2.0), focal_point=(0.0, 0.0, 0.0), cone_angle=40)

@@ -11,12 +11,12 @@ import pyvista as pv
 
 import crayon_vtk as cv
 from crayon_vtk.errors import InvalidOptionError
-from crayon_vtk.solver import SPHERE_CELLS_MAX, SolveOptions
+from crayon_vtk.solve.solver import SPHERE_CELLS_MAX, SolveOptions
 
 NAN, INF = float("nan"), float("inf")
 
 #: Per field, bad values: wrong type, bool for an int, negative, zero where invalid, NaN,
-#: inf, too big (the allowed ranges are in crayon_vtk.solver).
+#: inf, too big (the allowed ranges are in crayon_vtk.solve.solver).
 BAD_VALUES = {
     "method": ["magic", 1, None],
     "threshold": ["0.2", True, -0.1, NAN, INF, 1e7],

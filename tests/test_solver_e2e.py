@@ -5,9 +5,9 @@ import pytest
 import pyvista as pv
 
 import crayon_vtk as cv
-from crayon_vtk.camera import world_to_display
-from crayon_vtk.pixel_probe import read_vertex_pixels
-from crayon_vtk.render import set_scene_lights
+from crayon_vtk.model.camera import world_to_display
+from crayon_vtk.model.pixel_probe import read_vertex_pixels
+from crayon_vtk.model.render import set_scene_lights
 
 W = 500
 
@@ -161,7 +161,7 @@ def test_failing_solve_raises_and_restores(pelvis_prepared, monkeypatch):
     d = cv.LightDesigner(pelvis_prepared, backend="numpy")
     d.paint(patch(d.prepared, dim_vertex(d)), "bright")
     json_before = cv.light_file.lights_to_json(d.lights)
-    from crayon_vtk.backends.numpy_backend import NumpyBackend
+    from crayon_vtk.solve.backends.numpy_backend import NumpyBackend
 
     def boom(self, *a, **k):
         raise RuntimeError("backend lost its context")

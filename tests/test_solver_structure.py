@@ -10,9 +10,9 @@ import pytest
 import pyvista as pv
 
 import crayon_vtk as cv
-from crayon_vtk.backends.numpy_backend import NumpyBackend
-from crayon_vtk.problem import build_problem
-from crayon_vtk.solver import Candidate, StagedResult, merge_lights, staged_solve
+from crayon_vtk.solve.backends.numpy_backend import NumpyBackend
+from crayon_vtk.solve.problem import build_problem
+from crayon_vtk.solve.solver import Candidate, StagedResult, merge_lights, staged_solve
 
 
 def _rig(scale: float, offset: float):

@@ -9,7 +9,7 @@ from vtkmodules.vtkRenderingCore import VTK_LIGHT_TYPE_SCENE_LIGHT, vtkLight
 
 import crayon_vtk as cv
 from crayon_vtk import InvalidLightError, LightFileError, Spotlight
-from crayon_vtk.light_file import lights_to_json, parse_lights
+from crayon_vtk.exchange.light_file import lights_to_json, parse_lights
 
 
 def test_to_vtk_is_a_positional_scene_spotlight():

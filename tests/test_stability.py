@@ -16,9 +16,9 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 import crayon_vtk as cv
-from crayon_vtk.light_file import lights_to_json
-from crayon_vtk.shading import Effects, LightArrays, shade
-from crayon_vtk.solver import PRUNE_TOLERANCE
+from crayon_vtk.exchange.light_file import lights_to_json
+from crayon_vtk.model.shading import Effects, LightArrays, shade
+from crayon_vtk.solve.solver import PRUNE_TOLERANCE
 
 settings.register_profile(
     "ci",

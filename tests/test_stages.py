@@ -12,16 +12,16 @@ import pytest
 import pyvista as pv
 
 import crayon_vtk as cv
-from crayon_vtk.backends.base import Problem
-from crayon_vtk.backends.numpy_backend import NumpyBackend
-from crayon_vtk.light_sphere import LightSphere, equal_area_bins
-from crayon_vtk.objective import Objective, RigParameters
-from crayon_vtk.sampling import hit_regions, srn_sample
-from crayon_vtk.shading import Effects, Frame, LightArrays, shade
-from crayon_vtk.solver import SolveOptions, paper_gradient
-from crayon_vtk.strokes import Stroke
-from crayon_vtk.target import build_target
-from crayon_vtk.visibility import bin_visibility
+from crayon_vtk.model.shading import Effects, Frame, LightArrays, shade
+from crayon_vtk.model.strokes import Stroke
+from crayon_vtk.solve.backends.base import Problem
+from crayon_vtk.solve.backends.numpy_backend import NumpyBackend
+from crayon_vtk.solve.light_sphere import LightSphere, equal_area_bins
+from crayon_vtk.solve.objective import Objective, RigParameters
+from crayon_vtk.solve.sampling import hit_regions, srn_sample
+from crayon_vtk.solve.solver import SolveOptions, paper_gradient
+from crayon_vtk.solve.target import build_target
+from crayon_vtk.solve.visibility import bin_visibility
 
 
 # -- k_v (paper 4.1) ----------------------------------------------------------------------------
@@ -743,7 +743,7 @@ def test_stall_stop_waits_for_a_window_of_small_steps():
 def test_minimize_stage_stops_no_finer_than_the_backend_resolves():
     """A backend's ``f_resolution`` coarsens the stage's stop (the float32 GPU pass
     declares 1e-8): a coarse resolution stops sooner, and never below the fine stop's f."""
-    from crayon_vtk.backends.numpy_backend import NumpyBackend
+    from crayon_vtk.solve.backends.numpy_backend import NumpyBackend
 
     class Coarse(NumpyBackend):
         f_resolution = 1e-3

@@ -22,8 +22,8 @@ from qtpy import QtCore
 from qtpy.QtTest import QTest
 
 import crayon_vtk as cv
-from crayon_vtk.camera import world_to_display
-from crayon_vtk.pixel_probe import read_vertex_pixels
+from crayon_vtk.model.camera import world_to_display
+from crayon_vtk.model.pixel_probe import read_vertex_pixels
 
 from .conftest import ROOT, mesh_path
 
@@ -37,7 +37,7 @@ NOMOD = QtCore.Qt.KeyboardModifier.NoModifier
 
 @pytest.fixture
 def viewer(xvfb_display, qtbot):
-    from crayon_vtk.viewer import CrayonViewer
+    from crayon_vtk.ui.viewer import CrayonViewer
 
     win = CrayonViewer(
         mesh_path("pelvis_left_vhf.ply"), designer_options={"backend": "numpy"}, modal_dialogs=False
@@ -224,7 +224,7 @@ def test_cancel_stops_a_long_solve_and_keeps_lights_and_history(viewer, qtbot):
 
 
 def test_closing_during_a_solve_cancels_it_then_closes(xvfb_display, qtbot):
-    from crayon_vtk.viewer import CrayonViewer
+    from crayon_vtk.ui.viewer import CrayonViewer
 
     win = CrayonViewer(
         mesh_path("pelvis_left_vhf.ply"), designer_options={"backend": "numpy"}, modal_dialogs=False
@@ -245,7 +245,7 @@ def test_closing_during_a_solve_cancels_it_then_closes(xvfb_display, qtbot):
 
 
 def test_gpu_backend_solves_stay_on_the_gui_thread(xvfb_display, qtbot, monkeypatch):
-    from crayon_vtk.viewer import CrayonViewer
+    from crayon_vtk.ui.viewer import CrayonViewer
 
     win = CrayonViewer(
         mesh_path("pelvis_left_vhf.ply"), designer_options={"backend": "gpu"}, modal_dialogs=False
@@ -338,7 +338,7 @@ def test_lights_round_trip_through_json(viewer, tmp_path):
 
 
 def test_default_mesh_is_the_embedded_frog(xvfb_display, qtbot):
-    from crayon_vtk.viewer import CrayonViewer
+    from crayon_vtk.ui.viewer import CrayonViewer
 
     win = CrayonViewer(designer_options={"backend": "numpy"}, modal_dialogs=False)
     try:
@@ -353,7 +353,7 @@ def test_run_viewer_runs_the_event_loop_and_rejects_non_meshes(
 ):
     from qtpy import QtWidgets
 
-    from crayon_vtk.viewer import CrayonViewer, run_viewer
+    from crayon_vtk.ui.viewer import CrayonViewer, run_viewer
 
     bad = tmp_path / "notes.txt"
     bad.write_text("not a mesh")
@@ -371,7 +371,7 @@ def test_run_viewer_runs_the_event_loop_and_rejects_non_meshes(
 
 
 def test_run_viewer_without_display_says_so(monkeypatch, capsys):
-    from crayon_vtk.viewer import run_viewer
+    from crayon_vtk.ui.viewer import run_viewer
 
     monkeypatch.delenv("DISPLAY", raising=False)
     monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
@@ -391,7 +391,7 @@ def _collect_garbage_after_each_test():
 def test_viewer_opens_several_meshes_as_one_scene(xvfb_display, qtbot, tmp_path):
     import pyvista as pv
 
-    from crayon_vtk.viewer import CrayonViewer
+    from crayon_vtk.ui.viewer import CrayonViewer
 
     blocks = pv.MultiBlock(
         {
@@ -454,7 +454,7 @@ def test_viewer_opens_several_meshes_as_one_scene(xvfb_display, qtbot, tmp_path)
 
 
 def test_viewer_shadows_toggle_and_a_shadow_solve(viewer):
-    from crayon_vtk.scene import has_shadow_pass
+    from crayon_vtk.model.scene import has_shadow_pass
 
     action = viewer.actions["shadows"]
     assert not action.isChecked() and not viewer.designer.shadows

@@ -22,7 +22,7 @@ except ImportError as exc:  # the 'qt' and 'test' extras
     unavailable(f"Qt viewer tests need {exc.name}", "pyvistaqt and pytest-qt")
 
 import crayon_vtk as cv
-from crayon_vtk.scene import has_shadow_pass
+from crayon_vtk.model.scene import has_shadow_pass
 
 from .conftest import mesh_path
 from .test_viewer import _close, _drag, _probe, _qt_stroke
@@ -50,7 +50,7 @@ def hip_vtm(tmp_path_factory):
 
 @pytest.fixture
 def hip(xvfb_display, qtbot, hip_vtm):
-    from crayon_vtk.viewer import CrayonViewer
+    from crayon_vtk.ui.viewer import CrayonViewer
 
     win = CrayonViewer(hip_vtm, designer_options={"backend": "numpy"}, modal_dialogs=False)
     win.resize(900, 500)

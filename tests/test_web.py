@@ -10,7 +10,7 @@ if os.environ.get("CI", "").lower() != "true":  # under CI a missing web extra f
 
 import pyvista as pv  # noqa: E402
 
-from crayon_vtk.web import WebRenderingError, build_app, crayon_key, press_event, show  # noqa: E402
+from crayon_vtk.ui.web import WebRenderingError, build_app, crayon_key, press_event, show  # noqa: E402
 
 W, H = 320, 240
 

@@ -1,6 +1,6 @@
 """The served page refuses hostile websocket messages: a real server, a real websocket client.
 
-The server runs ``crayon_vtk.web.serve`` in a subprocess on 127.0.0.1 at a free port, so a crash
+The server runs ``crayon_vtk.ui.web.serve`` in a subprocess on 127.0.0.1 at a free port, so a crash
 shows as a dead process. On SIGUSR1 it writes a snapshot (trame state, the designer's pending
 strokes and lights, the render window's size, the adapter's refusal counts) that the tests
 compare before and after. The client speaks wslink's protocol (msgpack in chunks) with aiohttp.
@@ -30,7 +30,7 @@ import pyvista as pv  # noqa: E402
 from wslink.chunking import UnChunker, generate_chunks  # noqa: E402
 
 from crayon_vtk.errors import WebMessageError  # noqa: E402
-from crayon_vtk.web_guard import (  # noqa: E402
+from crayon_vtk.ui.web_guard import (  # noqa: E402
     MAX_PIXELS,
     DragLock,
     clean_event,

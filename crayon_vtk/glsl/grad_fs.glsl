@@ -4,7 +4,7 @@
 
 // Value and gradient of the smoothed data terms, summed over a u_block x u_block tile of
 // vertex texels per output texel (the first level of the sum), for lights
-// [0, u_m) of a chunk of at most GRAD_LIGHTS (3): crayon_vtk.shading.shade(weights=...) per
+// [0, u_m) of a chunk of at most GRAD_LIGHTS (3): crayon_vtk.model.shading.shade(weights=...) per
 // vertex, as numpy_backend.NumpyBackend.data_terms_and_grad. GRAD_LIGHTS must be 3: seven
 // RGBA render targets,
 //   0: w v(c) in R (group 0, hit) or G (group 1, V_other), v = sqrt(r^2 + eps^2) - eps

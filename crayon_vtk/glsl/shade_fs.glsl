@@ -2,7 +2,7 @@
 //VTK::Output::Dec
 //CRAYON::Defines
 
-// One texel per vertex: the intensity of crayon_vtk.shading.shade() for lights
+// One texel per vertex: the intensity of crayon_vtk.model.shading.shade() for lights
 // [0, u_m) and, unless OUTPUT_INTENSITY, the data terms w |seen(c, t) - t| in R (group 0,
 // hit vertices) or G (group 1, V_other). SPECULAR, CONE and ATTENUATION are defined only
 // when the scene has those terms, so absent terms cost nothing.
@@ -34,7 +34,7 @@ uniform float u_specular;
 uniform float u_power;
 uniform float u_softness;          // smoothstep width in cosine units; 0 = VTK's hard cut
 #ifdef PER_VERTEX
-// a user's scene: per-vertex colours (crayon_vtk.appearance.Appearance) and light colours
+// a user's scene: per-vertex colours (crayon_vtk.model.appearance.Appearance) and light colours
 uniform sampler2D u_diffuse_rgb;   // xyz diffuse RGB * luminance weights, w base luminance
 uniform sampler2D u_specular_rgb;  // xyz specular RGB * luminance weights, w specular power
 uniform vec3 u_chroma[MAX_LIGHTS]; // light colour / its luminance

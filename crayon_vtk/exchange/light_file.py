@@ -1,0 +1,190 @@
+"""Lights JSON files: a versioned list of spotlights, validated whole before anything changes."""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+from ..errors import CrayonError, LightFileError
+from ..files.safe_io import atomic_write, read_regular
+from ..model.spotlight import Spotlight
+
+FORMAT = "crayon-vtk-lights"
+VERSION = 1
+#: A lights file larger than this is refused unread (a rig is a few hundred bytes a light).
+MAX_FILE_BYTES = 1 << 20
+#: Most spotlights, and most fixed lights, a file holds: save and load share the limit.
+MAX_LIGHTS = 64
+_LIGHT_KEYS = {
+    "position",
+    "focal_point",
+    "intensity",
+    "cone_angle",
+    "exponent",
+    "attenuation",
+    "color",
+}
+_REQUIRED = {"position", "focal_point", "intensity", "cone_angle"}
+
+
+def lights_to_json(lights, material=None, extra: dict | None = None) -> str:
+    """Spotlights (and optionally the material) as the JSON text :func:`load_lights` reads."""
+    doc = {"format": FORMAT, "version": VERSION, "lights": [s.to_dict() for s in lights]}
+    if material is not None:
+        doc["material"] = material.to_dict()
+    if extra:
+        doc.update(extra)
+    return json.dumps(doc, indent=2, allow_nan=False)
+
+
+def save_lights(path, lights, material=None, *, fixed_lights=()) -> Path:
+    """Write ``lights`` to ``path`` atomically (:func:`crayon_vtk.files.safe_io.atomic_write`).
+
+    The text is checked as :func:`load_lights` and :func:`load_fixed_lights` check it before
+    anything is written, so a saved file always loads.
+
+    Raises
+    ------
+    LightFileError
+        For a rig the loaders would refuse (more than :data:`MAX_LIGHTS` spotlights or fixed
+        lights, a malformed fixed light, a file over :data:`MAX_FILE_BYTES`); the file on
+        disk is then left as it was.
+
+    Examples
+    --------
+    >>> import tempfile, os
+    >>> from crayon_vtk import Spotlight, save_lights, load_lights
+    >>> path = os.path.join(tempfile.mkdtemp(), "rig.json")
+    >>> _ = save_lights(path, [Spotlight(position=(0, 0, 3), focal_point=(0, 0, 0))])
+    >>> load_lights(path)[0].position
+    (0.0, 0.0, 3.0)
+    """
+    path = Path(path)
+    lights, fixed_lights = list(lights), list(fixed_lights)
+    for count, what in ((len(lights), "lights"), (len(fixed_lights), "fixed lights")):
+        if count > MAX_LIGHTS:
+            raise LightFileError(f"{path}: {count} {what} exceed the limit of {MAX_LIGHTS}")
+    extra = {"fixed_lights": [f.to_dict() for f in fixed_lights]} if fixed_lights else None
+    try:
+        text = lights_to_json(lights, material, extra)
+    except ValueError as exc:  # a NaN in a fixed light or the material
+        raise LightFileError(f"{path}: not writable as JSON ({exc})") from None
+    data = text.encode("utf-8")
+    if len(data) > MAX_FILE_BYTES:
+        raise LightFileError(f"{path}: {len(data)} bytes exceed the limit of {MAX_FILE_BYTES}")
+    _parse_fixed(text, str(path))  # what the loaders would refuse, refused before writing
+    return atomic_write(path, data)
+
+
+def _reject_constant(value):
+    raise LightFileError(f"non-finite number {value} in lights file")
+
+
+def parse_lights(text: str, source: str = "<string>") -> list[Spotlight]:
+    """Parse and validate a lights JSON document; :class:`LightFileError` names the problem."""
+    try:
+        doc = json.loads(text, parse_constant=_reject_constant)
+    except LightFileError:
+        raise
+    except (ValueError, RecursionError) as exc:
+        raise LightFileError(f"{source}: not valid JSON ({exc})") from None
+    if not isinstance(doc, dict):
+        raise LightFileError(f"{source}: top level must be an object, got {type(doc).__name__}")
+    if doc.get("format") != FORMAT:
+        raise LightFileError(f"{source}: 'format' must be {FORMAT!r}, got {doc.get('format')!r}")
+    version = doc.get("version")
+    if version != VERSION or isinstance(version, bool):
+        raise LightFileError(
+            f"{source}: unsupported version {version!r} (this build reads version {VERSION})"
+        )
+    entries = doc.get("lights")
+    if not isinstance(entries, list):
+        raise LightFileError(f"{source}: 'lights' must be a list")
+    if len(entries) > MAX_LIGHTS:
+        raise LightFileError(f"{source}: {len(entries)} lights exceed the limit of {MAX_LIGHTS}")
+    lights = []
+    for i, entry in enumerate(entries):
+        if not isinstance(entry, dict):
+            raise LightFileError(f"{source}: light {i} must be an object")
+        missing = _REQUIRED - set(entry)
+        if missing:
+            raise LightFileError(f"{source}: light {i} lacks {sorted(missing)}")
+        unknown = set(entry) - _LIGHT_KEYS
+        if unknown:
+            raise LightFileError(f"{source}: light {i} has unknown keys {sorted(unknown)}")
+        for key, value in entry.items():
+            if isinstance(value, float) and not math.isfinite(value):
+                raise LightFileError(f"{source}: light {i} {key} is not finite")
+        try:
+            lights.append(Spotlight(**entry))
+        except CrayonError as exc:
+            raise LightFileError(f"{source}: light {i}: {exc}") from None
+    return lights
+
+
+def load_lights(path) -> list[Spotlight]:
+    """Read a lights file written by :func:`save_lights` or ``LightDesigner.save``.
+
+    Raises
+    ------
+    LightFileError
+        Missing, unreadable, oversized, malformed, wrong-version or out-of-range files.
+    """
+    return parse_lights(_read_text(path), str(path))
+
+
+def load_fixed_lights(path) -> list:
+    """The fixed lights of a scene's design (``FixedLight``: the plotter's camera lights,
+    headlight and directional lights, fixed in the scene by a solve) saved beside its
+    spotlights by ``LightDesigner.save``; ``[]`` for a file without them.
+
+    Examples
+    --------
+    >>> import os, tempfile
+    >>> import pyvista as pv, crayon_vtk as cv
+    >>> from crayon_vtk.exchange.light_file import load_fixed_lights
+    >>> p = pv.Plotter(off_screen=True)
+    >>> _ = p.add_mesh(pv.Sphere(), smooth_shading=True)
+    >>> d = cv.LightDesigner(p)
+    >>> path = d.save(os.path.join(tempfile.mkdtemp(), "rig.json"))
+    >>> [f.kind for f in load_fixed_lights(path)]
+    ['headlight', 'camera', 'camera', 'camera', 'camera']
+    >>> p.close()
+    """
+    return _parse_fixed(_read_text(path), str(path))
+
+
+def _parse_fixed(text: str, source: str) -> list:
+    """The fixed lights of a lights document, after the checks of :func:`parse_lights`."""
+    from ..model.scene_lights import KINDS, FixedLight
+
+    parse_lights(text, source)  # the same checks as load_lights
+    entries = json.loads(text).get("fixed_lights", [])
+    if not isinstance(entries, list) or len(entries) > MAX_LIGHTS:
+        raise LightFileError(f"{source}: 'fixed_lights' must be a list of at most {MAX_LIGHTS}")
+    out = []
+    for i, entry in enumerate(entries):
+        try:
+            if not isinstance(entry, dict):
+                raise TypeError("not an object")
+            light = FixedLight(
+                **{k: tuple(v) if isinstance(v, list) else v for k, v in entry.items()}
+            )
+            numbers = [*light.position, *light.focal_point, light.intensity, *light.color]
+            ok = light.kind in KINDS and all(math.isfinite(float(v)) for v in numbers)
+        except (TypeError, ValueError):
+            ok = False
+        if not ok:
+            raise LightFileError(f"{source}: fixed light {i} is malformed: {entry!r}")
+        out.append(light)
+    return out
+
+
+def _read_text(path) -> str:
+    """The text of a lights file: a regular file of at most MAX_FILE_BYTES, in UTF-8."""
+    data = read_regular(path, MAX_FILE_BYTES, LightFileError)
+    try:
+        return data.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise LightFileError(f"{path}: cannot read ({exc})") from None

@@ -1,0 +1,182 @@
+"""The plotter's own lights as the design's starting rig.
+
+A renderer's lights are of three kinds: scene lights (fixed in the world), camera lights
+(fixed relative to the camera; pyvista's default light kit is four of them) and the
+headlight (at the camera). Positional scene lights are what the design moves
+(:class:`~crayon_vtk.Spotlight`). Every other light is a :class:`FixedLight`: the model
+evaluates it for a camera, and a solve freezes it where that camera put it (a scene light),
+so the designed rig holds from every view.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .spotlight import Spotlight
+
+KINDS = ("scene", "camera", "headlight")
+#: A directional light is modelled as a positional one this many frame diagonals away:
+#: its direction then varies by under 1e-9 radians across the model.
+_FAR = 1e9
+
+
+@dataclass(frozen=True)
+class FixedLight:
+    """A light the design keeps: directional, or following the camera.
+
+    Attributes
+    ----------
+    kind : {"scene", "camera", "headlight"}
+    position, focal_point : (3,) float
+        World coordinates for a scene light; camera coordinates (VTK's camera light frame)
+        for a camera light; unused for the headlight (it sits at the camera).
+    positional : bool
+    intensity : float
+    color : (3,) float
+    cone_angle, exponent : float
+    attenuation : (3,) float
+    """
+
+    kind: str
+    position: tuple
+    focal_point: tuple
+    positional: bool
+    intensity: float
+    color: tuple
+    cone_angle: float = 30.0
+    exponent: float = 1.0
+    attenuation: tuple = (1.0, 0.0, 0.0)
+
+    @classmethod
+    def from_vtk(cls, light) -> FixedLight:
+        if light.LightTypeIsHeadlight():
+            kind = "headlight"
+        elif light.LightTypeIsCameraLight():
+            kind = "camera"
+        else:
+            kind = "scene"
+        return cls(
+            kind=kind,
+            position=tuple(light.GetPosition()),
+            focal_point=tuple(light.GetFocalPoint()),
+            positional=bool(light.GetPositional()),
+            intensity=float(light.GetIntensity()),
+            color=tuple(light.GetDiffuseColor()),
+            cone_angle=float(light.GetConeAngle()),
+            exponent=float(light.GetExponent()),
+            attenuation=tuple(light.GetAttenuationValues()),
+        )
+
+    def in_world(self, camera) -> FixedLight:
+        """This light as a scene light where ``camera`` (a vtkCamera) puts it."""
+        if self.kind == "scene":
+            return self
+        if camera is None:
+            raise ValueError("a camera light needs a camera to be placed in the world")
+        if self.kind == "headlight":
+            pos, focal = camera.GetPosition(), camera.GetFocalPoint()
+        else:
+            m = camera.GetCameraLightTransformMatrix()
+            pos = m.MultiplyPoint((*self.position, 1.0))[:3]
+            focal = m.MultiplyPoint((*self.focal_point, 1.0))[:3]
+        return FixedLight(
+            "scene",
+            tuple(map(float, pos)),
+            tuple(map(float, focal)),
+            self.positional,
+            self.intensity,
+            self.color,
+            self.cone_angle,
+            self.exponent,
+            self.attenuation,
+        )
+
+    def as_spotlight(self, scale: float) -> Spotlight:
+        """A :class:`Spotlight` that VTK's formula lights the same way (scene lights only).
+
+        A directional light becomes an omnidirectional positional light ``_FAR * scale``
+        away along its direction, without attenuation.
+        """
+        if self.kind != "scene":
+            raise ValueError("place a camera light in the world first (in_world)")
+        if self.positional:
+            return Spotlight(
+                position=self.position,
+                focal_point=self.focal_point,
+                intensity=self.intensity,
+                cone_angle=min(self.cone_angle, 180.0),
+                exponent=self.exponent,
+                attenuation=self.attenuation,
+                color=self.color,
+            )
+        direction = np.subtract(self.focal_point, self.position)
+        direction = direction / np.linalg.norm(direction)
+        far = np.asarray(self.focal_point) - direction * _FAR * scale
+        return Spotlight(
+            position=far,
+            focal_point=self.focal_point,
+            intensity=self.intensity,
+            cone_angle=180.0,
+            color=self.color,
+        )
+
+    def to_dict(self) -> dict:
+        """JSON-ready fields (what
+        :func:`crayon_vtk.exchange.light_file.load_fixed_lights` reads)."""
+        return {
+            "kind": self.kind,
+            "position": list(self.position),
+            "focal_point": list(self.focal_point),
+            "positional": self.positional,
+            "intensity": self.intensity,
+            "color": list(self.color),
+            "cone_angle": self.cone_angle,
+            "exponent": self.exponent,
+            "attenuation": list(self.attenuation),
+        }
+
+    def to_vtk(self):
+        """A ``pv.Light`` of this kind with these parameters."""
+        import pyvista as pv
+
+        light = pv.Light(
+            position=self.position,
+            focal_point=self.focal_point,
+            light_type={"scene": "scene light", "camera": "camera light"}.get(
+                self.kind, "headlight"
+            ),
+            intensity=self.intensity,
+            positional=self.positional,
+            cone_angle=self.cone_angle,
+            exponent=self.exponent,
+            attenuation_values=self.attenuation,
+        )
+        light.SetDiffuseColor(*self.color)
+        light.SetSpecularColor(*self.color)
+        return light
+
+
+def split_lights(lights) -> tuple[list[Spotlight], list[FixedLight]]:
+    """Designable spotlights and fixed lights from ``vtkLight``s (switched-off ones dropped).
+
+    Examples
+    --------
+    >>> import pyvista as pv
+    >>> from crayon_vtk.model.scene_lights import split_lights
+    >>> p = pv.Plotter(off_screen=True)
+    >>> spots, fixed = split_lights(p.renderer.lights)
+    >>> len(spots), [f.kind for f in fixed]
+    (0, ['headlight', 'camera', 'camera', 'camera', 'camera'])
+    >>> p.close()
+    """
+    spots, fixed = [], []
+    for light in lights:
+        if not light.GetSwitch():
+            continue
+        if light.LightTypeIsSceneLight() and light.GetPositional():
+            spots.append(Spotlight.from_vtk(light))
+        else:
+            fixed.append(FixedLight.from_vtk(light))
+    return spots, fixed
