@@ -33,7 +33,6 @@ Key bindings (chosen not to clash with pyvista's and VTK's own: ``r`` reset came
 
 from __future__ import annotations
 
-import copy
 import functools
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
@@ -46,6 +45,7 @@ from ..model.camera import display_to_rays
 from ..model.raycast import first_hits
 from ..model.render import restore_lights, scene_lights, set_scene_lights
 from ..model.strokes import PENS, stroke_from_screen
+from ..session.working_copy import SolveTicket
 from .overlays import MARK_OFFSET, BrushCursor, LightGlyphs, StrokeMarks
 
 if TYPE_CHECKING:  # the designer (and scipy under it) loads on the first enable()
@@ -179,91 +179,6 @@ class QueuedStroke:
     pen: str
     radius_px: float
     stroke: object
-
-
-#: LightDesigner attributes that only cache (a solve fills them): they may differ between
-#: the session and the solve's working copy without the session having changed.
-_CACHES = frozenset({"_shadow_maps", "_backend_obj", "_backend_size", "last_result"})
-#: What a changed attribute means to the user, for the refusal message.
-_WHAT_CHANGED = {
-    "prepared": "the mesh",
-    "_lights": "the lights",
-    "pending_strokes": "the strokes",
-    "_dofs": "the DOF switches",
-    "material": "the material",
-    "_shadows": "the shadows",
-    "_history": "the history",
-    "_cursor": "the history",
-    "_past_hits": "the history",
-}
-
-
-class SolveTicket:
-    """One solve's working copy of a :class:`LightDesigner`, committed on the plotter's thread.
-
-    The solve runs on :attr:`work`, a shallow copy of the session that shares its mesh,
-    scene and backend but owns the containers a solve edits (lights, DOF switches, history,
-    strokes), so the session itself is never touched while it runs. :meth:`commit` makes the
-    session the working copy's state, and is refused (:meth:`changes`) when the session
-    changed meanwhile: a result computed on a mesh that is no longer the designer's would
-    point at vertices that are gone.
-
-    Parameters
-    ----------
-    designer : LightDesigner
-        The session.
-    """
-
-    def __init__(self, designer):
-        self.designer = designer
-        self._begin = dict(vars(designer))  # the attribute objects as the solve found them
-        self._dofs = [dict(d) for d in designer._dofs]
-        self._strokes = list(designer.pending_strokes)
-        work = copy.copy(designer)
-        work._history = list(designer._history)  # a solve appends to it in place
-        work._dofs = [dict(d) for d in designer._dofs]
-        work.pending_strokes = list(designer.pending_strokes)
-        self.work = work
-
-    def changes(self, designer) -> list[str]:
-        """What of ``designer`` changed since the solve began, in words (empty: nothing).
-
-        ``["the mesh"]`` when its mesh changed (its scene, strokes and history follow);
-        ``["the designer"]`` when ``designer`` is another session.
-        """
-        if designer is not self.designer:
-            return ["the designer"]
-        now, begin = vars(designer), self._begin
-        names = {
-            k for k in set(now) | set(begin) if k not in _CACHES and now.get(k) is not begin.get(k)
-        }
-        if designer._dofs != self._dofs:
-            names.add("_dofs")
-        strokes = designer.pending_strokes
-        if len(strokes) != len(self._strokes) or any(
-            a is not b for a, b in zip(strokes, self._strokes)
-        ):
-            names.add("pending_strokes")
-        labels = {_WHAT_CHANGED.get(k, "the session") for k in names}
-        return ["the mesh"] if "the mesh" in labels else sorted(labels)  # the rest follows
-
-    def commit(self) -> None:
-        """Make the session the working copy's state (its solve's result)."""
-        vars(self.designer).update(vars(self.work))
-
-    def keep_caches(self) -> None:
-        """After a failed solve: keep what the working copy cached (its backend), nothing else."""
-        now, begin, work = vars(self.designer), self._begin, vars(self.work)
-        for key in _CACHES - {"last_result"}:
-            if key in work and now.get(key) is begin.get(key):
-                now[key] = work[key]
-
-    def discard(self) -> None:
-        """Drop the working copy; close a backend it made that the session does not hold."""
-        made = vars(self.work).get("_backend_obj")
-        held = (vars(self.designer).get("_backend_obj"), self._begin.get("_backend_obj"))
-        if made is not None and all(made is not h for h in held):
-            self.work.close()
 
 
 @pv.register_plotter_component("crayon")
@@ -712,7 +627,8 @@ class CrayonComponent:
         """Enter the busy state and return the solve to run, as a callable of no arguments.
 
         For a solve on another thread (the Qt viewer): the callable runs only the numerics,
-        on a working copy of the session (:class:`SolveTicket`), and never touches the
+        on a working copy of the session
+        (:class:`~crayon_vtk.session.working_copy.SolveTicket`), and never touches the
         plotter or the session. Hand its result to :meth:`end_solve` on the plotter's thread
         (``None`` if it raised), which commits it. In between, :attr:`solving` is True:
         undo, redo, light, shadow, part and session changes are refused, and strokes are

@@ -15,7 +15,7 @@ While a solve runs, nothing that changes the designer's mesh, lights or strokes 
 Shadows, the Parts and Lights docks, File > Open and Load lights, Undo, Redo, Repeat and Clear
 are disabled and their commands refuse with a status-bar message; strokes painted meanwhile
 are queued and become pending strokes for the next solve. The solve commits on the GUI thread,
-and only if the designer is still as it found it (:class:`~crayon_vtk.ui.plotter_component.
+and only if the designer is still as it found it (:class:`~crayon_vtk.session.working_copy.
 SolveTicket`). No exception leaves a Qt slot of the viewer (PyQt6 aborts on one): a
 :class:`~crayon_vtk.errors.CrayonError` goes to the status bar, anything else to an error
 dialog and the log.
