@@ -24,7 +24,7 @@ import numpy as np
 import pyvista as pv
 
 import crayon_vtk as cv
-import crayon_vtk.session.designer as designer_module
+import crayon_vtk.session.design_solving as designer_module
 from benchmarks.scenarios import load_mesh, scripted_inputs
 from crayon_vtk.model.shading import LightArrays
 from crayon_vtk.model.shadow_map import ShadowMaps, ShadowTerm

@@ -4,16 +4,18 @@ The Qt viewer solves on a worker thread while the window stays live. The solve r
 :class:`SolveTicket`'s working copy, so nothing the user does meanwhile can change the session
 under it, and the result is committed on the GUI thread only when the session is unchanged
 (a result computed on a mesh that is no longer the designer's would name vertices that are
-gone). It reads the designer's own attributes, so it lives beside the designer.
+gone). It reads the designer's own attributes and those of its parts, so it lives beside
+the designer.
 """
 
 from __future__ import annotations
 
 import copy
 
-#: LightDesigner attributes that only cache (a solve fills them): they may differ between
-#: the session and the solve's working copy without the session having changed.
-_CACHES = frozenset({"_shadow_maps", "_backend_obj", "_backend_size", "last_result"})
+#: Session attributes (the designer's, or its parts') that only cache (a solve fills them):
+#: they may differ between the session and the solve's working copy without the session
+#: having changed.
+_CACHES = frozenset({"maps", "backend_obj", "backend_size", "last_result"})
 #: What a changed attribute means to the user, for the refusal message.
 _WHAT_CHANGED = {
     "prepared": "the mesh",
@@ -21,11 +23,28 @@ _WHAT_CHANGED = {
     "pending_strokes": "the strokes",
     "_dofs": "the DOF switches",
     "material": "the material",
-    "_shadows": "the shadows",
-    "_history": "the history",
-    "_cursor": "the history",
+    "setting": "the shadows",
+    "states": "the history",
+    "cursor": "the history",
     "_past_hits": "the history",
 }
+
+
+def _holders(designer) -> dict:
+    """Which object holds each attribute of the session: the designer, or the part it holds
+    (``LightDesigner._PARTS``); the parts' attribute names differ from the designer's."""
+    holders = {}
+    for key, value in vars(designer).items():
+        if key in designer._PARTS:
+            holders.update(dict.fromkeys(vars(value), value))
+        else:
+            holders[key] = designer
+    return holders
+
+
+def _state(designer) -> dict:
+    """The session's attributes by name, the parts' included, as the objects they are now."""
+    return {key: vars(holder)[key] for key, holder in _holders(designer).items()}
 
 
 class SolveTicket:
@@ -46,11 +65,12 @@ class SolveTicket:
 
     def __init__(self, designer):
         self.designer = designer
-        self._begin = dict(vars(designer))  # the attribute objects as the solve found them
+        self._begin = _state(designer)  # the attribute objects as the solve found them
         self._dofs = [dict(d) for d in designer._dofs]
         self._strokes = list(designer.pending_strokes)
         work = copy.copy(designer)
-        work._history = list(designer._history)  # a solve appends to it in place
+        for part in designer._PARTS:  # its own parts: what the solve sets stays in the copy
+            setattr(work, part, copy.copy(getattr(designer, part)))
         work._dofs = [dict(d) for d in designer._dofs]
         work.pending_strokes = list(designer.pending_strokes)
         self.work = work
@@ -63,7 +83,7 @@ class SolveTicket:
         """
         if designer is not self.designer:
             return ["the designer"]
-        now, begin = vars(designer), self._begin
+        now, begin = _state(designer), self._begin
         names = {
             k for k in set(now) | set(begin) if k not in _CACHES and now.get(k) is not begin.get(k)
         }
@@ -83,14 +103,14 @@ class SolveTicket:
 
     def keep_caches(self) -> None:
         """After a failed solve: keep what the working copy cached (its backend), nothing else."""
-        now, begin, work = vars(self.designer), self._begin, vars(self.work)
+        holders, begin, work = _holders(self.designer), self._begin, _state(self.work)
         for key in _CACHES - {"last_result"}:
-            if key in work and now.get(key) is begin.get(key):
-                now[key] = work[key]
+            if key in work and key in holders and vars(holders[key])[key] is begin.get(key):
+                vars(holders[key])[key] = work[key]
 
     def discard(self) -> None:
         """Drop the working copy; close a backend it made that the session does not hold."""
-        made = vars(self.work).get("_backend_obj")
-        held = (vars(self.designer).get("_backend_obj"), self._begin.get("_backend_obj"))
+        made = _state(self.work).get("backend_obj")
+        held = (_state(self.designer).get("backend_obj"), self._begin.get("backend_obj"))
         if made is not None and all(made is not h for h in held):
             self.work.close()
