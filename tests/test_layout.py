@@ -128,3 +128,18 @@ def test_the_check_sees_an_upward_import(tmp_path, monkeypatch):
     assert _violations() == [
         "model/mesh.py:2 (model) imports crayon_vtk.session.designer (session)"
     ]
+
+
+#: No class longer than this many lines (issue 26: one job each).
+MAX_CLASS_LINES = 400
+
+
+def test_no_class_is_longer_than_400_lines():
+    long = []
+    for path in _modules():
+        for node in ast.walk(ast.parse(path.read_text())):
+            if isinstance(node, ast.ClassDef):
+                lines = node.end_lineno - node.lineno + 1
+                if lines > MAX_CLASS_LINES:
+                    long.append(f"{path.relative_to(PACKAGE)}: {node.name} {lines} lines")
+    assert long == []
