@@ -39,14 +39,14 @@ import numpy as np
 import pyvista as pv
 
 from ..errors import InvalidArgumentError
-from .component_state import ComponentState
-from .key_bindings import KEYS, KeyBindings, help_text
-from .mouse_observers import PRIORITY, MouseStrokes
+from .component.edits import SessionEdits
+from .component.keys import KEYS, KeyBindings, help_text
+from .component.lifecycle import SessionLifecycle
+from .component.mouse import PRIORITY, MouseStrokes
+from .component.pen import MAX_RADIUS_PX, MIN_RADIUS_PX
+from .component.solving import QueuedStroke
+from .component.state import ComponentState
 from .overlays import MARK_OFFSET
-from .pen_input import MAX_RADIUS_PX, MIN_RADIUS_PX
-from .session_edits import SessionEdits
-from .session_lifecycle import SessionLifecycle
-from .solve_state import QueuedStroke
 
 if TYPE_CHECKING:  # the designer (and scipy under it) loads on the first enable()
     from ..session.designer import LightDesigner
@@ -70,10 +70,10 @@ class CrayonComponent:
 
     Built by pyvista on the first access of ``plotter.crayon``; call :meth:`enable` to start a
     session on a mesh. A facade: the session's start and end
-    (:class:`~crayon_vtk.ui.session_lifecycle.SessionLifecycle`), its changes
-    (:class:`~crayon_vtk.ui.session_edits.SessionEdits`), the pen, display and running solve
-    they share (:class:`~crayon_vtk.ui.component_state.ComponentState`) and the keys
-    (:class:`~crayon_vtk.ui.key_bindings.KeyBindings`) are the objects it holds.
+    (:class:`~crayon_vtk.ui.component.lifecycle.SessionLifecycle`), its changes
+    (:class:`~crayon_vtk.ui.component.edits.SessionEdits`), the pen, display and running solve
+    they share (:class:`~crayon_vtk.ui.component.state.ComponentState`) and the keys
+    (:class:`~crayon_vtk.ui.component.keys.KeyBindings`) are the objects it holds.
 
     Parameters
     ----------

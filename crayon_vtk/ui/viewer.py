@@ -7,11 +7,11 @@ menu to open a mesh, load / save lights JSON and export a screenshot. Every acti
 component (or designer) method; the viewer holds no numerics.
 
 The window is a facade; each of its jobs is an object it holds, in a module of its own:
-:mod:`~crayon_vtk.ui.viewer_actions` (actions, toolbar, menus, file dialogs),
-:mod:`~crayon_vtk.ui.viewer_docks` (the Lights and Parts docks),
-:mod:`~crayon_vtk.ui.viewer_parts` (a scene's part actors),
-:mod:`~crayon_vtk.ui.viewer_solve` (the solve's worker thread, progress and busy lock) and
-:mod:`~crayon_vtk.ui.viewer_errors` (the status bar's and dialogs' errors).
+:mod:`~crayon_vtk.ui.window.actions` (actions, toolbar, menus, file dialogs),
+:mod:`~crayon_vtk.ui.window.docks` (the Lights and Parts docks),
+:mod:`~crayon_vtk.ui.window.parts` (a scene's part actors),
+:mod:`~crayon_vtk.ui.window.solving` (the solve's worker thread, progress and busy lock) and
+:mod:`~crayon_vtk.ui.window.errors` (the status bar's and dialogs' errors).
 
 A solve runs on a worker thread and reports its progress through a Qt signal, so the window
 stays live and Cancel can stop it (the designer then keeps its lights, history and strokes).
@@ -65,11 +65,11 @@ def _require_qt() -> None:
 
 if _QT_ERROR is None:
     # the viewer's parts build Qt objects: imported only when Qt is there
-    from .viewer_actions import ViewerActions
-    from .viewer_docks import LightsPanel, PartsPanel, add_dock
-    from .viewer_errors import ErrorReport
-    from .viewer_parts import SceneParts
-    from .viewer_solve import SolveController
+    from .window.actions import ViewerActions
+    from .window.docks import LightsPanel, PartsPanel, add_dock
+    from .window.errors import ErrorReport
+    from .window.parts import SceneParts
+    from .window.solving import SolveController
 
     class CrayonViewer(QtWidgets.QMainWindow):
         """Main window of the crayon desktop viewer.
@@ -202,7 +202,7 @@ if _QT_ERROR is None:
         @property
         def progress(self):
             """The status bar's stage label and progress bar (a
-            :class:`~crayon_vtk.ui.viewer_solve.SolveProgress`)."""
+            :class:`~crayon_vtk.ui.window.solving.SolveProgress`)."""
             return self._solves.progress
 
         @property

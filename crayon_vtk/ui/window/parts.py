@@ -4,7 +4,7 @@ shows them, and the commands that recolour or hide a part (the design follows).
 
 from __future__ import annotations
 
-from ..errors import CrayonError
+from ...errors import CrayonError
 
 #: Colours of the parts of a scene, in order (bone, then distinct muted hues).
 PART_COLORS = ("ivory", "lightsteelblue", "tan", "palegreen", "lightpink", "khaki")
@@ -48,7 +48,7 @@ class SceneParts:
         made with ``designer_options``. On a :class:`CrayonError` the parts shown before
         stay.
         """
-        from ..model.scene import read_parts
+        from ...model.scene import read_parts
 
         parts = read_parts(sources)
         old = list(self.actors)

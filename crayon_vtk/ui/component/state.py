@@ -3,10 +3,10 @@ it answers a change: the plotter shows it, the status text says it, the listener
 
 from __future__ import annotations
 
-from ..errors import InvalidArgumentError
-from .pen_input import PenInput
-from .session_display import SessionDisplay
-from .solve_state import SolveState
+from ...errors import InvalidArgumentError
+from .display import SessionDisplay
+from .pen import PenInput
+from .solving import SolveState
 
 
 class ComponentState:

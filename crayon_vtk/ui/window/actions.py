@@ -8,7 +8,7 @@ from __future__ import annotations
 
 from qtpy import QtCore, QtGui, QtWidgets
 
-from .viewer_docks import swatch
+from .docks import swatch
 
 MESH_FILTER = (
     "Meshes (*.ply *.stl *.obj *.vtk *.vtp *.vtu *.vtm *.g *.off *.glb *.gltf);;All files (*)"
@@ -82,7 +82,7 @@ class ViewerActions:
 
     def _build_actions(self):
         """The pens (one checked at a time), the commands and the File menu's actions."""
-        from .overlays import PEN_COLORS
+        from ..overlays import PEN_COLORS
 
         group = QtGui.QActionGroup(self._window)
         group.setExclusive(True)

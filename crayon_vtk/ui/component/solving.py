@@ -8,9 +8,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..errors import CrayonError, InvalidArgumentError
-from ..model.strokes import stroke_from_screen
-from ..session.working_copy import SolveTicket
+from ...errors import CrayonError, InvalidArgumentError
+from ...model.strokes import stroke_from_screen
+from ...session.working_copy import SolveTicket
 
 
 @dataclass

@@ -3,8 +3,8 @@
 
 from __future__ import annotations
 
-from ..errors import InvalidArgumentError
-from .pen_input import MIN_RADIUS_PX
+from ...errors import InvalidArgumentError
+from .pen import MIN_RADIUS_PX
 
 #: keysym -> (method name of :class:`KeyBindings`, description). Shown by :func:`help_text`.
 KEYS = {

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..errors import InvalidArgumentError, SolveError
+from ...errors import InvalidArgumentError, SolveError
 
 
 class SessionEdits:

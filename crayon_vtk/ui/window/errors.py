@@ -12,7 +12,7 @@ import logging
 
 from qtpy import QtWidgets
 
-from ..errors import CrayonError
+from ...errors import CrayonError
 
 log = logging.getLogger("crayon_vtk")
 

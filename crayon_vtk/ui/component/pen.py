@@ -7,11 +7,11 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..errors import InvalidArgumentError
-from ..model.camera import display_to_rays
-from ..model.raycast import first_hits
-from ..model.strokes import PENS
-from .overlays import MARK_OFFSET
+from ...errors import InvalidArgumentError
+from ...model.camera import display_to_rays
+from ...model.raycast import first_hits
+from ...model.strokes import PENS
+from ..overlays import MARK_OFFSET
 
 #: Brush radius limits in pixels.
 MIN_RADIUS_PX, MAX_RADIUS_PX = 1.0, 200.0

@@ -3,8 +3,8 @@ pen is active, and the crayon's keys run their actions."""
 
 from __future__ import annotations
 
-from ..errors import CrayonError
-from .key_bindings import KEYS
+from ...errors import CrayonError
+from .keys import KEYS
 
 #: Observer priority: above the interactor style (0) and pyvista's own observers.
 PRIORITY = 10.0

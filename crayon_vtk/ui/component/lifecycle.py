@@ -3,9 +3,9 @@ the VTK observers, and the plotter's own lights kept at the start and given back
 
 from __future__ import annotations
 
-from ..errors import InvalidArgumentError
-from ..model.render import restore_lights, scene_lights
-from .mouse_observers import MouseStrokes
+from ...errors import InvalidArgumentError
+from ...model.render import restore_lights, scene_lights
+from .mouse import MouseStrokes
 
 
 class SessionLifecycle:
@@ -36,7 +36,7 @@ class SessionLifecycle:
 
     def enable(self, mesh, show_help: bool, show_status: bool, designer_options: dict):
         """Start a session on ``mesh`` (see ``CrayonComponent.enable``); return its designer."""
-        from ..session.designer import LightDesigner
+        from ...session.designer import LightDesigner
 
         s = self._state
         if s.solve.solving:

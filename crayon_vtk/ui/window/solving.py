@@ -13,7 +13,7 @@ from concurrent.futures import ThreadPoolExecutor
 
 from qtpy import QtCore, QtWidgets
 
-from ..errors import CrayonError, SolveCancelled
+from ...errors import CrayonError, SolveCancelled
 
 log = logging.getLogger("crayon_vtk")
 
@@ -153,8 +153,8 @@ class SolveController:
         A GPU backend's GL context belongs to the thread that created it, so solves that
         may use one stay on the GUI thread, with the progress bar painted directly.
         """
-        from ..solve.backends import auto_choice
-        from ..solve.solver import SolveOptions
+        from ...solve.backends import auto_choice
+        from ...solve.solver import SolveOptions
 
         d = self._crayon.designer
         if d.backend != "auto":

@@ -3,9 +3,9 @@ stroke marks, the brush cursor, and the help and status texts."""
 
 from __future__ import annotations
 
-from ..model.render import set_scene_lights
-from .key_bindings import help_text
-from .overlays import MARK_OFFSET, BrushCursor, LightGlyphs, StrokeMarks
+from ...model.render import set_scene_lights
+from ..overlays import MARK_OFFSET, BrushCursor, LightGlyphs, StrokeMarks
+from .keys import help_text
 
 #: Status line of each pen.
 PEN_LABELS = {"bright": "bright (orange)", "dark": "dark (blue)", None: "none (rotate)"}
