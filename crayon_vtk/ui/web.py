@@ -54,12 +54,14 @@ from .web_guard import (
     MAX_PIXELS,
     DragLock,
     clean_event,
+    clean_proxy_prefix,
     clean_size,
     clean_state_changes,
     exposure_warning,
     name_string,
     number,
     origin_allowed,
+    proxied_origin_allowed,
     server_origin,
 )
 
@@ -239,7 +241,9 @@ class WebGate:
     Installed by :class:`CrayonWebApp` on its trame server before it starts:
 
     * the hello must carry :attr:`secret` (``secrets.token_urlsafe``; only :meth:`url` has it);
-    * the handshake's ``Origin`` must be the page's own (:func:`~.web_guard.origin_allowed`);
+    * the handshake's ``Origin`` must be the page's own (:func:`~.web_guard.origin_allowed`),
+      or, once :attr:`proxy_prefix` is set, the page's as served through the notebook server's
+      proxy (:func:`~.web_guard.proxied_origin_allowed`);
     * only the calls trame's page makes are registered (see :meth:`handlers`), each checked;
       ``application.exit``, ``trame.rca.push``, ``trame.force.push`` and the rest are unknown
       methods to a client;
@@ -251,12 +255,15 @@ class WebGate:
     secret : str
     refused : collections.Counter
         Refused calls by method, and ``"origin"`` for refused handshakes.
+    proxy_prefix : str or None
+        The server-proxy prefix the page is shown through (:func:`show`), ``None`` without one.
     """
 
     def __init__(self, app):
         self.app = app
         self.secret = secrets.token_urlsafe(32)
         self.refused = Counter()
+        self.proxy_prefix: str | None = None
         self._web = None  # wslink's aiohttp WebAppServer, once bound
         app.server.add_protocol_to_configure(self._configure)
         app.server.controller.on_server_bind.add(self._bind)
@@ -264,6 +271,23 @@ class WebGate:
     def url(self, host: str) -> str:
         """The page's URL on ``host``, with the secret (trame's page reads ``?secret=``)."""
         return f"{server_origin(host, self.app.server.port)}/?secret={self.secret}"
+
+    def proxied_url(self, prefix: str) -> str:
+        """The page's address through a server proxy: ``prefix + port + "/?secret=..."``.
+
+        As pyvista's ``build_url``, with ``prefix`` checked by
+        :func:`~.web_guard.clean_proxy_prefix`; from then on the proxied ``Origin`` is accepted.
+        """
+        self.proxy_prefix = clean_proxy_prefix(prefix)
+        return f"{self.proxy_prefix}{self.app.server.port}/?secret={self.secret}"
+
+    def origin_ok(self, origin, host_header) -> bool:
+        """Whether a handshake's ``Origin`` and ``Host`` headers may go on to the hello."""
+        port = self._web.get_port()
+        if origin_allowed(origin, host_header, self._web.host, port):
+            return True
+        prefix = self.proxy_prefix
+        return prefix is not None and proxied_origin_allowed(origin, host_header, port, prefix)
 
     def token_ok(self, token) -> bool:
         """Whether a hello's ``token`` is the secret (compared in constant time)."""
@@ -322,10 +346,7 @@ class WebGate:
         async def check_origin(request, handler):
             upgrade = request.headers.get("Upgrade", "").lower() == "websocket"
             if upgrade or request.path == "/ws":
-                h = request.headers
-                if not origin_allowed(
-                    h.get("Origin"), h.get("Host"), gate._web.host, gate._web.get_port()
-                ):
+                if not gate.origin_ok(request.headers.get("Origin"), request.headers.get("Host")):
                     gate.refused["origin"] += 1
                     raise aioweb.HTTPForbidden(text="crayon-vtk: websocket from another origin")
             return await handler(request)
@@ -649,12 +670,28 @@ def serve(mesh, *, host="127.0.0.1", port=0, ready=None, **designer_options) -> 
         plotter.close()
 
 
-def show(plotter, *, mode="server", width=None, height=None):
+def show(
+    plotter,
+    *,
+    mode="server",
+    width=None,
+    height=None,
+    server_proxy_enabled=None,
+    server_proxy_prefix=None,
+):
     """Show the crayon page for ``plotter`` in a notebook cell (a trame server in the kernel).
 
     The same view, buttons, lights list and status line as ``crayon-vtk serve``. Painting needs
     server rendering; ``plotter.show(jupyter_backend="server")`` paints too (no keys, no brush
     cursor), while ``"client"`` draws with vtk.js in the browser where a drag only rotates.
+
+    Where the browser is not on the kernel's machine (JupyterHub, Binder), the page goes through
+    the notebook server's ``jupyter-server-proxy``, as pyvista's trame backend does: with
+    ``pyvista.global_theme.trame.server_proxy_enabled`` (set by pyvista from
+    ``PYVISTA_TRAME_SERVER_PROXY_PREFIX`` or ``JUPYTERHUB_SERVICE_PREFIX``) the frame's address is
+    ``server_proxy_prefix + port + "/?secret=..."``, and the websocket accepts the notebook
+    server's ``Origin`` (:func:`~crayon_vtk.ui.web_guard.proxied_origin_allowed`); the secret is
+    required all the same.
 
     Parameters
     ----------
@@ -664,17 +701,26 @@ def show(plotter, *, mode="server", width=None, height=None):
         Anything else raises: client-side rendering cannot paint.
     width, height : int, optional
         Size of the view in pixels (default :data:`VIEW_SIZE`).
+    server_proxy_enabled : bool, optional
+        Show the page through the notebook server's proxy; default
+        ``pyvista.global_theme.trame.server_proxy_enabled``.
+    server_proxy_prefix : str, optional
+        The proxy's URL prefix (``"/proxy/"``, ``"/user/<name>/proxy/"`` or an absolute
+        ``https://`` URL); default ``pyvista.global_theme.trame.server_proxy_prefix``.
 
     Returns
     -------
     IPython.display.IFrame
-        Its ``src`` is the page's URL (with the session's secret); ``.app`` is the
-        :class:`CrayonWebApp`.
+        Its ``src`` is the page's URL (with the session's secret): ``http://127.0.0.1:PORT/...``
+        or, behind a proxy, ``prefix + PORT + "/..."``; ``.app`` is the :class:`CrayonWebApp`.
 
     Raises
     ------
     WebRenderingError
         For a client-side mode, or without the web extra.
+    InvalidOptionError
+        For a proxy prefix that is not a URL path or an ``http(s)`` URL
+        (:func:`~crayon_vtk.ui.web_guard.clean_proxy_prefix`).
     """
     if mode not in SERVER_MODES:
         raise WebRenderingError(
@@ -685,12 +731,28 @@ def show(plotter, *, mode="server", width=None, height=None):
     _require_trame()
     from IPython.display import IFrame
 
+    prefix = _proxy_prefix(server_proxy_enabled, server_proxy_prefix)  # checked before starting
     size = (width or VIEW_SIZE[0], height or VIEW_SIZE[1])
     app = build_app(plotter, view_size=size)
     _launch_in_kernel(app.server)
-    frame = IFrame(app.gate.url("127.0.0.1"), size[0] + 340, size[1] + 100)
+    src = app.gate.url("127.0.0.1") if prefix is None else app.gate.proxied_url(prefix)
+    frame = IFrame(src, size[0] + 340, size[1] + 100)
     frame.app = app
     return frame
+
+
+def _proxy_prefix(enabled, prefix) -> str | None:
+    """The checked proxy prefix :func:`show` uses, ``None`` without a proxy.
+
+    pyvista's rule (``trame_pyvista.jupyter.build_url``): an argument left ``None`` is read
+    from ``pyvista.global_theme.trame``; the prefix counts only while the proxy is enabled.
+    """
+    trame = pv.global_theme.trame
+    if enabled is None:
+        enabled = trame.server_proxy_enabled
+    if not enabled:
+        return None
+    return clean_proxy_prefix(trame.server_proxy_prefix if prefix is None else prefix)
 
 
 def _launch_in_kernel(server) -> None:

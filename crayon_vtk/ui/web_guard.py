@@ -35,10 +35,11 @@ from __future__ import annotations
 
 import ipaddress
 import math
+import re
 from collections.abc import Callable, Mapping
 from urllib.parse import urlsplit
 
-from ..errors import WebMessageError
+from ..errors import InvalidOptionError, WebMessageError
 
 #: Largest view side the page may ask for, in CSS pixels.
 MAX_SIDE = 4096
@@ -67,6 +68,11 @@ NOOP_KINDS = ("StartInteractionEvent", "EndInteractionEvent", "StartMouseWheel",
 FLAGS = ("shiftKey", "altKey", "ctrlKey", "metaKey", "buttonLeft", "buttonMiddle", "buttonRight")
 #: Hosts that listen on every interface.
 WILDCARD_HOSTS = ("0.0.0.0", "::", "")
+#: Longest server-proxy prefix (``pyvista.global_theme.trame.server_proxy_prefix``).
+MAX_PREFIX_LENGTH = 1024
+#: Characters a proxy prefix may hold: RFC 3986's unreserved and path characters without
+#: quotes, ``?`` or ``#`` (the prefix goes into an ``<iframe src="...">`` unescaped).
+_PREFIX_CHARS = re.compile(r"[A-Za-z0-9\-._~:/@!$&()*+,;=%]*")
 
 
 def _show(value) -> str:
@@ -332,3 +338,120 @@ def origin_allowed(origin, host_header, bind_host: str, port: int) -> bool:
         return parts.port == port and _is_ip(parts.hostname)
     except ValueError:
         return False
+
+
+def clean_proxy_prefix(prefix) -> str:
+    """The server-proxy prefix as pyvista's theme holds it, checked; ends with ``/`` unless empty.
+
+    pyvista builds a proxied page address as ``prefix + port + path``
+    (``trame_pyvista.jupyter.build_url``), so the prefix is either a path on the notebook server
+    (``"/proxy/"``, JupyterHub's ``"/user/<name>/proxy/"``) or an absolute ``http(s)://`` URL.
+    ``None`` and ``False`` mean no prefix, as in pyvista. A missing trailing ``/`` is added.
+
+    Parameters
+    ----------
+    prefix : str or None or bool
+        ``pyvista.global_theme.trame.server_proxy_prefix`` or the caller's override.
+
+    Returns
+    -------
+    str
+        The prefix, ``""`` for none.
+
+    Raises
+    ------
+    InvalidOptionError
+        For a prefix that is not a string, is too long, holds characters outside a URL path
+        (quotes, spaces, ``?``, ``#``), is scheme-relative (``//host``), or an absolute URL
+        that is not ``http(s)://host/...`` or carries a user name.
+
+    Examples
+    --------
+    >>> clean_proxy_prefix("/user/ada/proxy"), clean_proxy_prefix(None)
+    ('/user/ada/proxy/', '')
+    """
+    if prefix is None or prefix is False:
+        return ""
+    if not isinstance(prefix, str) or len(prefix) > MAX_PREFIX_LENGTH:
+        raise InvalidOptionError(
+            f"server_proxy_prefix must be a string of at most {MAX_PREFIX_LENGTH} characters, "
+            f"got {_show(prefix)}"
+        )
+    if not _PREFIX_CHARS.fullmatch(prefix) or prefix.startswith("//"):
+        raise InvalidOptionError(
+            f"server_proxy_prefix must be a URL path or an http(s) URL, got {_show(prefix)}"
+        )
+    parts = urlsplit(prefix)
+    if parts.scheme and (
+        parts.scheme not in ("http", "https") or not parts.hostname or "@" in parts.netloc
+    ):
+        raise InvalidOptionError(
+            f"server_proxy_prefix must be http(s)://host/..., got {_show(prefix)}"
+        )
+    return prefix if prefix.endswith("/") or not prefix else prefix + "/"
+
+
+def _host_port(host_header: str) -> int | None:
+    """The port a ``Host`` header names, ``None`` if it names none (or is malformed)."""
+    try:
+        return urlsplit(f"//{host_header}").port
+    except ValueError:
+        return None
+
+
+def proxied_origin_allowed(origin, host_header, port: int, prefix: str) -> bool:
+    """Whether a handshake with ``Origin: origin`` comes from the page as served by a proxy.
+
+    Behind a server proxy (jupyter-server-proxy on JupyterHub or Binder) the browser loads the
+    page from the notebook server, so its ``Origin`` is the notebook server's, not
+    ``http://127.0.0.1:port``. The proxy forwards the browser's headers, ``Host`` included, after
+    the notebook server checked the ``Origin`` against it and the user's login. So:
+
+    * with an absolute ``prefix`` (``https://hub.example/user/ada/proxy/``) the origin must be
+      the prefix's own (``https://hub.example``);
+    * with a path prefix the notebook server's address is unknown to the kernel: the origin
+      must be ``http(s)://`` + the forwarded ``Host``, and that ``Host`` must not name this
+      server's ``port`` (a browser that reaches this server directly names its port, and a page
+      on a rebound domain would pass a plain same-origin test).
+
+    The hello's secret is checked after this, in every case.
+
+    Parameters
+    ----------
+    origin : str or None
+        The handshake's ``Origin`` header.
+    host_header : str or None
+        The handshake's ``Host`` header (as the proxy forwarded it).
+    port : int
+        The port this server listens on.
+    prefix : str
+        The checked proxy prefix (:func:`clean_proxy_prefix`).
+
+    Returns
+    -------
+    bool
+        Whether the handshake may go on to the secret's check.
+
+    Examples
+    --------
+    >>> proxied_origin_allowed("https://hub.example", "hub.example", 8080, "/user/ada/proxy/")
+    True
+    >>> proxied_origin_allowed("http://evil.example", "hub.example", 8080, "/user/ada/proxy/")
+    False
+    >>> proxied_origin_allowed("http://rebound.example:8080", "rebound.example:8080", 8080, "/p/")
+    False
+    >>> proxied_origin_allowed("https://hub.example", "x", 8080, "https://hub.example/p/")
+    True
+    """
+    if not isinstance(origin, str):
+        return False
+    parts = urlsplit(prefix)
+    if parts.scheme:
+        return origin == f"{parts.scheme}://{parts.netloc.lower()}"
+    if not isinstance(host_header, str) or not host_header:
+        return False
+    if origin not in (f"http://{host_header}", f"https://{host_header}"):
+        return False
+    named = _host_port(host_header)
+    default = 443 if origin.startswith("https:") else 80
+    return (default if named is None else named) != port
