@@ -24,7 +24,7 @@ from .errors import (
     WebMessageError,
 )
 
-__version__ = "0.1.0"
+__version__ = "0.1.0"  # the one version source: pyproject.toml reads it (setuptools attr)
 
 #: Public name -> the module that defines it.
 _LAZY = {
