@@ -240,10 +240,11 @@ def test_qt_extras_go_through_qtpy_with_a_binding_each(metadata):
     direct = []
     for path in (ROOT / "crayon_vtk").rglob("*.py"):
         for node in ast.walk(ast.parse(path.read_text(), str(path))):
-            modules = [a.name for a in getattr(node, "names", [])]
             if isinstance(node, ast.ImportFrom):
                 modules = [node.module or ""]
-            elif not isinstance(node, ast.Import):
+            elif isinstance(node, ast.Import):
+                modules = [a.name for a in node.names]
+            else:
                 continue
             direct += [f"{path.name}: {m}" for m in modules if m.startswith(("PyQt", "PySide"))]
     assert direct == []
