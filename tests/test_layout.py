@@ -25,7 +25,14 @@ MAY_IMPORT = {
 }
 LEAVES = {"errors", "data", "glsl"}
 #: Modules at the top of the package and the part they belong to.
-TOP_LEVEL = {"cli": "apps", "demo": "apps", "__main__": "apps", "errors": None, "data": None}
+TOP_LEVEL = {
+    "cli": "apps",
+    "demo": "apps",
+    "__main__": "apps",
+    "report": "apps",
+    "errors": None,
+    "data": None,
+}
 
 
 def _modules():

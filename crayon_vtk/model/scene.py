@@ -10,13 +10,12 @@ scalar range). The user's objects are read, never changed.
 
 from __future__ import annotations
 
-import warnings
 from dataclasses import dataclass, field
 
 import numpy as np
 import pyvista as pv
 
-from ..errors import CrayonError
+from ..errors import CrayonError, SceneWarning, warn
 from .appearance import Appearance
 from .material import Material
 from .spotlight import luminance
@@ -28,10 +27,6 @@ OVERLAY_PREFIX = "crayon-"
 
 class UnsupportedSceneError(CrayonError):
     """A scene holds something the lighting model cannot reproduce."""
-
-
-class SceneWarning(UserWarning):
-    """Something in the scene is modelled approximately; the message says what to do."""
 
 
 @dataclass
@@ -142,7 +137,7 @@ def read_scene(source, *, material: Material | None = None) -> Scene:
             "the scene has no visible surface to light: add a mesh (plotter.add_mesh) first"
         )
     for note in notes:
-        warnings.warn(note, SceneWarning, stacklevel=3)
+        warn(note, SceneWarning)  # at the user's line, however deep the call
     return Scene(parts, renderer, lights, notes)
 
 

@@ -3,6 +3,9 @@ appearance and the lights it keeps fixed) and the camera the model is seen throu
 
 from __future__ import annotations
 
+import logging
+from pathlib import Path
+
 import numpy as np
 
 from ..errors import InvalidArgumentError
@@ -11,6 +14,8 @@ from ..model.mesh import PreparedMesh
 from ..model.render import mesh_actor, set_scene_lights
 from ..model.scene import OVERLAY_PREFIX, is_scene_source, read_scene
 from ..model.shading import Effects, Frame, LightArrays, shade_rgb
+
+log = logging.getLogger(__name__)
 
 
 def eye_of(camera) -> np.ndarray:
@@ -65,6 +70,13 @@ class DesignScene:
             self.read(mesh, material)
         else:
             self.prepared = mesh if isinstance(mesh, PreparedMesh) else PreparedMesh(mesh)
+            if isinstance(mesh, (str, Path)):
+                log.info(
+                    "read mesh %s: %d vertices, %d triangles",
+                    mesh,
+                    self.prepared.n_points,
+                    len(self.prepared.faces),
+                )
         self.frame = Frame(self.prepared.center.copy(), self.prepared.diagonal)
         # A default eye for the specular term: pyvista's isometric view direction.
         self.eye = self.prepared.center + self.prepared.diagonal * 1.5 * np.ones(3) / np.sqrt(3.0)

@@ -4,15 +4,18 @@ and its history only when accepted; repeat_last) and from a picture (match_image
 from __future__ import annotations
 
 import copy
+import logging
 import time
 from dataclasses import replace
 
 import numpy as np
 from threadpoolctl import threadpool_limits
 
-from ..errors import SolveError
+from ..errors import SolveError, SolveWarning, warn
 from ..solve.problem import build_problem
 from ..solve.solver import SolveOptions, SolveResult
+
+log = logging.getLogger(__name__)
 
 
 class DesignSolving:
@@ -45,6 +48,15 @@ class DesignSolving:
         SolveError
             Nothing to solve, or no valid rig (see :func:`crayon_vtk.solve.solver.staged_solve`).
 
+        Warns
+        -----
+        SolveWarning
+            One per entry of :attr:`SolveResult.warnings` (threshold not reached, strokes
+            unmet, lights merged or f raised by the merge, the rig rejected, conflicting
+            strokes), at the caller's line: ``warnings.simplefilter("error", cv.SolveWarning)``
+            makes a miss an exception, raised once the result is in (``last_result``; its lights
+            set if ``accepted``).
+
         Examples
         --------
         >>> import pyvista as pv, crayon_vtk as cv
@@ -54,6 +66,12 @@ class DesignSolving:
         >>> res.accepted and len(d.lights) >= 1
         True
         """
+        result = self._solve_transaction(progress, options)
+        warn_result(result)
+        return result
+
+    def _solve_transaction(self, progress, options: dict) -> SolveResult:
+        """:meth:`solve`, warning nothing (a match's rounds: the match judges the whole)."""
         opts = self.solve_options(**options)
         if not self.pending_strokes:
             raise SolveError("nothing to solve: paint or stroke first")
@@ -68,6 +86,7 @@ class DesignSolving:
             self._lights, self._dofs, self._record = snapshot
             raise
         self.last_result = result
+        log_result(result)
         return result
 
     def solve_options(self, **options) -> SolveOptions:
@@ -203,3 +222,39 @@ class DesignSolving:
         finally:  # whatever the outcome, the user's own pending strokes are back
             self.pending_strokes = saved
         return result
+
+
+def warn_result(result: SolveResult) -> None:
+    """One :class:`~crayon_vtk.errors.SolveWarning` per entry of ``result.warnings``, at the
+    user's line (a threshold missed, strokes unmet, a merge, a rejected rig, conflicting
+    strokes)."""
+    for message in result.warnings:
+        warn(message, SolveWarning)
+
+
+def log_result(result: SolveResult) -> None:
+    """Log a solve on the ``crayon_vtk`` logger: its stages at DEBUG, the outcome at INFO."""
+    for stage in result.stages:
+        log.debug(
+            "solve stage %s: f %.4f -> %.4f, %d evaluations, %.3f s%s",
+            stage.name,
+            stage.f_before,
+            stage.f_after,
+            stage.evaluations,
+            stage.seconds,
+            f" ({stage.note})" if stage.note else "",
+        )
+    log.info(
+        "solve (%s, %s backend): f %.4f -> %.4f in %.3f s, %d stages, %d evaluations, "
+        "%d light(s) added, %d removed, %s",
+        result.method,
+        result.backend,
+        result.history[0] if result.history else float("nan"),
+        result.objective,
+        result.seconds,
+        len(result.stages),
+        result.evaluations,
+        result.added,
+        result.removed,
+        "accepted" if result.accepted else "rejected: lights unchanged",
+    )

@@ -4,6 +4,8 @@ calls are mixed in from their own modules; the numerics live in model/ and solve
 
 from __future__ import annotations
 
+import logging
+
 import numpy as np
 
 from ..errors import InvalidArgumentError
@@ -20,6 +22,8 @@ from .design_shadows import DesignShadows
 from .design_solving import DesignSolving
 from .history import DesignHistory, DesignState
 from .solve_runner import SolveRunner
+
+log = logging.getLogger(__name__)
 
 
 def _delegate(part: str, name: str, doc: str) -> property:
@@ -310,7 +314,9 @@ class LightDesigner(DesignLighting, DesignSolving):
         """Write the lights (and material) to a JSON file that :func:`load_lights` reads;
         a scene's fixed lights go with them
         (:func:`crayon_vtk.exchange.light_file.load_fixed_lights`)."""
-        return save_lights(path, self._lights, self.material, fixed_lights=self.fixed_lights)
+        out = save_lights(path, self._lights, self.material, fixed_lights=self.fixed_lights)
+        log.info("wrote %d light(s) to %s", len(self._lights), out)
+        return out
 
     def load(self, path) -> None:
         """Take the rig :meth:`save` wrote: its spotlights, and the fixed lights it kept.
@@ -340,6 +346,7 @@ class LightDesigner(DesignLighting, DesignSolving):
         >>> p.close()
         """
         lights, fixed = load_lights(path), load_fixed_lights(path)
+        log.info("read %d light(s) and %d fixed light(s) from %s", len(lights), len(fixed), path)
         if fixed:
             self.fixed_lights = fixed
         self.lights = lights

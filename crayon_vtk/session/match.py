@@ -10,6 +10,7 @@ picture falls.
 from __future__ import annotations
 
 import json
+import logging
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -22,6 +23,8 @@ from ..files.picture_file import read_picture_file
 from ..files.safe_io import read_regular
 from ..model.camera import world_to_display
 from ..model.raycast import first_hits
+
+log = logging.getLogger(__name__)
 
 #: Largest camera file read (a camera is a few hundred bytes).
 MAX_CAMERA_FILE_BYTES = 1 << 16
@@ -141,7 +144,8 @@ def read_picture(picture) -> np.ndarray:
     (4, 6, 3)
     """
     if isinstance(picture, (str, Path)):
-        picture = read_picture_file(Path(picture))
+        path, picture = Path(picture), read_picture_file(Path(picture))
+        log.info("read picture %s: %s pixels", path, "x".join(map(str, np.shape(picture)[1::-1])))
     try:
         img = np.asarray(picture)
     except Exception:
@@ -697,7 +701,7 @@ def _round(designer, ids, seen, curve, camera, round_index, options):
     designer.clear_strokes()
     for pen, v, s in strokes:
         designer.paint(v, pen=pen, strength=s)
-    res = designer.solve(**options)
+    res = designer._solve_transaction(None, options)  # the match judges the rounds
     designer.clear_strokes()
     err = float(np.mean(np.abs(curve(_model(designer, ids, camera)) - seen)))
     n_b = sum(len(v) for p, v, _ in strokes if p == "bright")

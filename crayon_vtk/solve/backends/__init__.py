@@ -13,17 +13,16 @@ import os
 import platform
 import statistics
 import time
-import warnings
 from pathlib import Path
 
 import numpy as np
 
-from ...errors import BackendUnavailableError, CrayonError, InvalidArgumentError
+from ...errors import BackendUnavailableError, CrayonError, InvalidArgumentError, warn
 from ...files.safe_io import atomic_write, read_regular
 from .base import ObjectiveBackend, Problem
 from .numpy_backend import NumpyBackend
 
-log = logging.getLogger("crayon_vtk")
+log = logging.getLogger(__name__)
 
 BACKEND_NAMES = ("numpy", "gpu", "auto")
 #: Lights of the rig "auto" times: one gradient pass, like most stages of a solve.
@@ -144,11 +143,10 @@ def _warn_cache_once(path: Path, why: str) -> None:
     global _CACHE_WARNED
     if not _CACHE_WARNED:
         _CACHE_WARNED = True
-        warnings.warn(
+        warn(
             f"backend auto: ignoring the cache {path} ({why}); it is rewritten on the next "
             "measurement",
             RuntimeWarning,
-            stacklevel=3,
         )
 
 

@@ -14,7 +14,7 @@ from qtpy import QtWidgets
 
 from ...errors import CrayonError
 
-log = logging.getLogger("crayon_vtk")
+log = logging.getLogger(__name__)
 
 
 class ErrorReport:

@@ -15,7 +15,7 @@ from qtpy import QtCore, QtWidgets
 
 from ...errors import CrayonError, SolveCancelled
 
-log = logging.getLogger("crayon_vtk")
+log = logging.getLogger(__name__)
 
 
 class SolveProgress:
