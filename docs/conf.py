@@ -19,16 +19,35 @@ from gallery_scrapers import OpenPlotterScraper, PNGScraper  # noqa: E402
 
 os.environ["PYVISTA_OFF_SCREEN"] = "true"
 pyvista.OFF_SCREEN = True
-pyvista.BUILDING_GALLERY = True  # plotters stay open for pyvista's scraper
+# pyvista's documented switch for a gallery build (demos/_common.py reads it to write into
+# demos/, where PNGScraper collects the pictures)
+pyvista.BUILDING_GALLERY = True
 
 project = "crayon-vtk"
 author = "crayon-vtk developers"
 copyright = "2026, crayon-vtk developers"
 
-extensions = ["sphinx.ext.autodoc", "numpydoc", "sphinx_gallery.gen_gallery"]
+extensions = [
+    "sphinx.ext.autodoc",
+    "sphinx.ext.intersphinx",
+    "numpydoc",
+    "sphinx_gallery.gen_gallery",
+]
 numpydoc_show_class_members = False  # the API page lists the members it documents
 autodoc_member_order = "bysource"
 exclude_patterns = ["_build"]
+
+# Links to the libraries the API names (pyvista.Plotter, numpy.ndarray, ...). VTK's docs publish
+# no Sphinx inventory (https://vtk.org/doc/nightly/html is Doxygen), so VTK classes stay text.
+intersphinx_mapping = {
+    "python": ("https://docs.python.org/3", None),
+    "numpy": ("https://numpy.org/doc/stable", None),
+    "scipy": ("https://docs.scipy.org/doc/scipy", None),
+    "pyvista": ("https://docs.pyvista.org", None),
+}
+intersphinx_timeout = 10  # an offline build warns and goes on without the links
+numpydoc_xref_param_type = True  # "pyvista.Plotter" in a Parameters section becomes a link
+numpydoc_xref_ignore = {"optional", "default", "of", "or", "shape", "array-like"}
 
 try:
     import pydata_sphinx_theme  # noqa: F401
