@@ -26,19 +26,47 @@ ORANGE = np.array([255, 140, 0], dtype=np.uint8)
 BLUE = np.array([40, 90, 255], dtype=np.uint8)
 
 
+#: where a demo writes unless ``--out`` says otherwise: a folder of the working directory,
+#: as for ``crayon-vtk demo``; .gitignore lists it, so a demo run from the checkout leaves
+#: ``git status`` clean (the demos wrote into the working directory itself before)
+DEFAULT_OUT = "crayon-demo"
+
+
+def default_out() -> str:
+    """The default ``--out``: :data:`DEFAULT_OUT`, or ``"."`` while sphinx-gallery builds the
+    docs (it runs each demo in demos/, where ``docs/gallery_scrapers.PNGScraper`` collects
+    the pictures and .gitignore ignores the rest)."""
+    return "." if getattr(pv, "BUILDING_GALLERY", False) else DEFAULT_OUT
+
+
+def add_out_argument(ap: argparse.ArgumentParser) -> None:
+    """Add ``--out DIR`` (default :func:`default_out`) to a demo's argument parser ``ap``."""
+    ap.add_argument(
+        "--out",
+        type=Path,
+        default=Path(default_out()),
+        help=f"output folder, made if missing (default: ./{DEFAULT_OUT})",
+    )
+
+
+def output_folder(path: Path) -> Path:
+    """``path``, made with its parents if missing (the folder a demo writes into)."""
+    path.mkdir(parents=True, exist_ok=True)
+    return path
+
+
 def parse_args(doc: str, argv=None) -> argparse.Namespace:
     """``--mesh`` (default: the embedded frog skeleton), ``--size``, ``--azimuth``,
-    ``--elevation`` (the view: pyvista's isometric one turned) and ``--out``."""
+    ``--elevation`` (the view: pyvista's isometric one turned) and ``--out`` (made)."""
     # sphinx-gallery runs the scripts with an empty __doc__
     ap = argparse.ArgumentParser(description=(doc or "").strip().split("\n")[0])
     ap.add_argument("--mesh", help="a mesh file (default: the embedded frog skeleton)")
     ap.add_argument("--size", type=int, default=DEFAULT_SIZE, help="picture size in pixels")
     ap.add_argument("--azimuth", type=float, default=0.0, help="turn the view (degrees)")
     ap.add_argument("--elevation", type=float, default=0.0, help="tilt the view (degrees)")
-    ap.add_argument("--out", default=".", help="output folder (default: the working directory)")
+    add_out_argument(ap)
     args = ap.parse_args(argv)
-    args.out = Path(args.out)
-    args.out.mkdir(parents=True, exist_ok=True)
+    output_folder(args.out)
     return args
 
 
@@ -207,6 +235,9 @@ def report(designer, painted, *, seen, camera, lights=None) -> str:
 
 __all__ = [
     "cv",
+    "DEFAULT_OUT",
+    "add_out_argument",
+    "output_folder",
     "parse_args",
     "load_mesh",
     "camera_for",

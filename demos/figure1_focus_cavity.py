@@ -6,7 +6,7 @@ bright stroke inside the dim cavity and dark strokes on the lit surface around i
 eye goes to the cavity and the rest recedes. Here the "cavity" is a dim stroke-sized region,
 preferring the middle of the picture, and the context is the two lit regions furthest from
 it. Writes ``figure1_focus_cavity.png`` (before | strokes | after) and
-``figure1_lights.json`` into the working directory.
+``figure1_lights.json`` into ``crayon-demo/`` (or ``--out DIR``).
 
 Run headless on the paper's pelvis::
 

@@ -7,7 +7,7 @@ region is the dimmest stroke-sized region of the picture and the lit one the nea
 brightest third that is clearly apart from it. Each is stroked twice (a retraced stroke asks
 for more change), and the input is repeated until the two have swapped. Writes
 ``figure2_swap_cavities.png`` (before | strokes | after) and ``figure2_lights.json`` into
-the working directory.
+``crayon-demo/`` (or ``--out DIR``).
 
 Run headless on the paper's pelvis::
 

@@ -4,7 +4,7 @@
 Paint one bright stroke over a dim part of the mesh and one dark stroke over a lit part far
 from it, through a plotter's camera, exactly as a mouse drag would. One ``solve()`` turns the
 strokes into positional spotlights. Writes ``first_steps.png`` (before | strokes | after)
-and ``first_steps_lights.json`` into the working directory.
+and ``first_steps_lights.json`` into ``crayon-demo/`` (or ``--out DIR``).
 
 Run headless::
 

@@ -5,7 +5,7 @@ Recover the lighting of a pre-rendered image (the paper's Figure 5, on the hepto
 picture of the mesh is rendered under a hidden rig of two spotlights (optionally with a
 gamma applied, as if it came from another program), then a designer at the default
 lighting matches it. Writes ``match_picture.png`` (picture | start | result),
-``match_lights.json`` and ``match_camera.json`` into the working directory (or ``--out``).
+``match_lights.json`` and ``match_camera.json`` into ``crayon-demo/`` (or ``--out DIR``).
 
 Run headless::
 
@@ -23,10 +23,10 @@ from __future__ import annotations
 
 import argparse
 import os
-from pathlib import Path
 
 import numpy as np
 import pyvista as pv
+from _common import add_out_argument, output_folder
 
 import crayon_vtk as cv
 from crayon_vtk.session.match import match_image, render_view, side_by_side, write_camera_file
@@ -77,7 +77,7 @@ def main(argv=None) -> int:
         default=int(os.environ.get("CRAYON_DEMO_SIZE", "400")),
         help="picture width and height in pixels",
     )
-    ap.add_argument("--out", default=".", help="output folder (default: the working directory)")
+    add_out_argument(ap)
     args = ap.parse_args(argv)
     from crayon_vtk.data import frog_skeleton
 
@@ -91,8 +91,7 @@ def main(argv=None) -> int:
     p.camera.zoom(1.4)
     camera = pv.Camera()
     camera.DeepCopy(p.camera)
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
+    out = output_folder(args.out)
     write_camera_file(out / "match_camera.json", p)
     p.close()
 

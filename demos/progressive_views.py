@@ -9,7 +9,7 @@ not near earlier strokes gets a bright stroke and the lit region furthest from i
 one. Writes
 ``progressive_view1.png`` .. ``progressive_view3.png`` (before | strokes | after, per view),
 ``progressive_final.png`` (the three views under the final rig) and
-``progressive_lights.json`` into the working directory.
+``progressive_lights.json`` into ``crayon-demo/`` (or ``--out DIR``).
 
 Run headless::
 

@@ -6,7 +6,7 @@ specular highlight, one in a solid colour, one moved and rotated by a user matri
 by pyvista's default light kit. ``cv.LightDesigner(plotter)`` designs for that scene as it
 is: the actors, their colours and scalar mapping stay, and only the lights change. A bright
 stroke goes on one actor and a dark stroke on another. Writes ``scene_colours.png``
-(before | strokes | after) and ``scene_lights.json`` into the working directory.
+(before | strokes | after) and ``scene_lights.json`` into ``crayon-demo/`` (or ``--out DIR``).
 
 Run headless on the paper's hip (pelvis, femur, sacrum)::
 
@@ -24,11 +24,10 @@ With no ``--meshes`` it runs on the embedded frog skeleton, a pedestal and a mar
 # is the user's scene from start to end.
 import argparse
 import os
-from pathlib import Path
 
 import numpy as np
 import pyvista as pv
-from _common import save_sheet
+from _common import add_out_argument, output_folder, save_sheet
 from scipy.spatial.transform import Rotation
 
 import crayon_vtk as cv
@@ -37,10 +36,9 @@ from crayon_vtk.model.pixel_probe import read_vertex_pixels
 ap = argparse.ArgumentParser(description=(__doc__ or "").strip().split("\n")[0])
 ap.add_argument("--meshes", nargs=3, help="three mesh files (default: embedded meshes)")
 ap.add_argument("--size", type=int, default=int(os.environ.get("CRAYON_DEMO_SIZE", "480")))
-ap.add_argument("--out", default=".", help="output folder (default: the working directory)")
+add_out_argument(ap)
 args = ap.parse_args()
-out = Path(args.out)
-out.mkdir(parents=True, exist_ok=True)
+out = output_folder(args.out)
 
 if args.meshes:
     first, second, third = (pv.read(path) for path in args.meshes)

@@ -8,7 +8,7 @@ renders shadows): its model includes VTK's shadow factor of every light, recompu
 solve moves them, and new lights are placed where ray casts say they reach the stroke. The
 same stroke solved shadow-blind (``shadows=False``) is judged on the same shadowed pixels.
 Writes ``shadows_on_off.png`` (shadows off | shadows on | stroke | shadow-aware result |
-shadow-blind result) into the working directory.
+shadow-blind result) into ``crayon-demo/`` (or ``--out DIR``).
 
 Run headless::
 
@@ -25,11 +25,10 @@ stroke and the shadow-aware one 1.00.
 # One cell: the gallery's scraper closes the plotters a cell leaves open.
 import argparse
 import os
-from pathlib import Path
 
 import numpy as np
 import pyvista as pv
-from _common import save_sheet
+from _common import add_out_argument, output_folder, save_sheet
 
 import crayon_vtk as cv
 from crayon_vtk.data import plate_under
@@ -40,10 +39,9 @@ from crayon_vtk.model.spotlight import luminance
 ap = argparse.ArgumentParser(description=(__doc__ or "").strip().split("\n")[0])
 ap.add_argument("--mesh", help="a mesh file (default: the embedded frog skeleton)")
 ap.add_argument("--size", type=int, default=int(os.environ.get("CRAYON_DEMO_SIZE", "480")))
-ap.add_argument("--out", default=".", help="output folder (default: the working directory)")
+add_out_argument(ap)
 args = ap.parse_args()
-out = Path(args.out)
-out.mkdir(parents=True, exist_ok=True)
+out = output_folder(args.out)
 
 if args.mesh:
     model = pv.read(args.mesh)
