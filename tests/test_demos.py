@@ -119,3 +119,22 @@ def test_swap_demo_swaps_on_the_pelvis(tmp_path):
     assert "swapped: True" in proc.stdout
     assert [p.name for p in assert_pictures(out)] == ["figure2_swap_cavities.png"]
     assert sorted(p.name for p in tmp_path.iterdir()) == ["given"]
+
+
+def test_gallery_build_writes_beside_the_demo(monkeypatch, tmp_path):
+    """While sphinx-gallery builds the docs (pyvista.BUILDING_GALLERY), a demo writes into
+    its working directory, demos/, where docs/gallery_scrapers.PNGScraper collects the PNGs;
+    otherwise into crayon-demo/."""
+    import importlib.util
+
+    import pyvista as pv
+
+    spec = importlib.util.spec_from_file_location("demo_common", DEMOS / "_common.py")
+    common = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(common)
+    monkeypatch.chdir(tmp_path)
+    monkeypatch.setattr(pv, "BUILDING_GALLERY", False, raising=False)
+    assert common.parse_args("", ["--size", "64"]).out == Path(DEFAULT_OUT)
+    assert (tmp_path / DEFAULT_OUT).is_dir()
+    monkeypatch.setattr(pv, "BUILDING_GALLERY", True, raising=False)
+    assert common.default_out() == "."
