@@ -8,6 +8,7 @@ import pytest
 import pyvista as pv
 
 import crayon_vtk as cv
+from crayon_vtk.errors import SolveWarning
 from crayon_vtk.solve.solver import light_reach, merge_lights, merge_pair, within_reach
 
 
@@ -87,7 +88,8 @@ def test_dark_stroke_merged_to_one_light_stays_in_reach_and_reports_the_rise():
     rise of f the hard limit costs is in the warnings (measured 0.0021 -> 0.0046)."""
     d = _key_and_sink_designer()
     reach = light_reach(d.prepared, d.lights)
-    res = d.solve(max_lights=1, max_new_lights=0)
+    with pytest.warns(SolveWarning):  # the solve reports a miss
+        res = d.solve(max_lights=1, max_new_lights=0)
     assert res.accepted and len(d.lights) == 1
     assert within_reach(d.lights, d.prepared.center, reach)
     assert reach <= 1.05 * d.prepared.diagonal
@@ -109,7 +111,8 @@ def test_pelvis_dark_stroke_merged_to_one_light_stays_on_the_sphere_of_lights(re
     d.paint(
         np.flatnonzero(np.linalg.norm(pm.points - pm.points[v], axis=1) < 0.2 * pm.diagonal), "dark"
     )
-    res = d.solve(max_lights=1)
+    with pytest.warns(SolveWarning):  # the solve reports a miss
+        res = d.solve(max_lights=1)
     assert res.accepted and len(d.lights) == 1 and res.removed >= 1
     (light,) = d.lights
     distance = np.linalg.norm(np.subtract(light.position, pm.center)) / pm.diagonal
@@ -126,6 +129,7 @@ def test_a_rig_within_max_lights_is_judged_like_any_solve():
     assert len(floor) == 30
     d.paint(floor, "dark")
     before = d.lights
-    res = d.solve(max_lights=1, max_new_lights=0)
+    with pytest.warns(SolveWarning):  # the solve reports a miss
+        res = d.solve(max_lights=1, max_new_lights=0)
     assert not res.accepted and d.lights == before
     assert any("f did not decrease" in w for w in res.warnings)

@@ -5,6 +5,7 @@ import pytest
 import pyvista as pv
 
 import crayon_vtk as cv
+from crayon_vtk.errors import SolveWarning
 from crayon_vtk.model.camera import world_to_display
 from crayon_vtk.model.pixel_probe import read_vertex_pixels
 from crayon_vtk.model.render import set_scene_lights
@@ -151,7 +152,8 @@ def test_rejected_solve_leaves_everything_as_it_was(pelvis_prepared):
     assert len(floor) == 40
     d.paint(floor, "dark")
     before = (d.lights, list(d.pending_strokes), d.can_undo)
-    res = d.solve(max_new_lights=0)
+    with pytest.warns(SolveWarning):  # the solve reports a miss
+        res = d.solve(max_new_lights=0)
     assert not res.accepted and any("did not decrease" in w for w in res.warnings)
     assert (d.lights, list(d.pending_strokes), d.can_undo) == before
     assert res.lights == d.lights
@@ -188,7 +190,8 @@ def test_conflicting_input_is_reported(pelvis_prepared):
     ids = patch(d.prepared, dim_vertex(d))
     d.paint(ids, "bright")
     d.paint(ids[: len(ids) // 2], "dark")
-    res = d.solve()
+    with pytest.warns(SolveWarning):  # the solve reports a miss
+        res = d.solve()
     assert any("both bright and dark" in w for w in res.warnings)
 
 
@@ -213,7 +216,8 @@ def test_dofs_disabled_are_not_moved(pelvis_prepared):
     d.set_dofs(0, position=False)
     d.paint(patch(d.prepared, dim_vertex(d)), "bright")
     start = d.lights[0]
-    d.solve(max_new_lights=0)
+    with pytest.warns(SolveWarning):  # the solve reports a miss
+        d.solve(max_new_lights=0)
     assert d.lights[0].position == start.position
     with pytest.raises(cv.InvalidArgumentError):
         d.set_dofs(0, wobble=True)
@@ -227,7 +231,8 @@ def test_merge_to_max_lights(pelvis_prepared):
     assert len(free.solve().lights) >= 2  # without the cap the solve needs more than one light
     d = cv.LightDesigner(pelvis_prepared, backend="numpy")
     d.paint(ids, "bright")
-    res = d.solve(max_lights=1)
+    with pytest.warns(SolveWarning):  # the solve reports a miss
+        res = d.solve(max_lights=1)
     assert len(d.lights) == 1 and res.removed >= 1
     assert any(w.startswith(f"merged {len(free.lights)} lights into 1") for w in res.warnings)
     # the merged light still brightens the stroke

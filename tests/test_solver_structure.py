@@ -10,6 +10,7 @@ import pytest
 import pyvista as pv
 
 import crayon_vtk as cv
+from crayon_vtk.errors import SolveWarning
 from crayon_vtk.solve.backends.numpy_backend import NumpyBackend
 from crayon_vtk.solve.problem import build_problem
 from crayon_vtk.solve.solver import Candidate, StagedResult, merge_lights, staged_solve
@@ -161,7 +162,8 @@ def test_stage_reports_progress_and_history_tell_one_story():
 
 def test_unmet_threshold_is_reported_with_its_numbers():
     d = _back_stroke_designer()
-    res = d.solve(threshold=0.0, max_new_lights=1)
+    with pytest.warns(SolveWarning):  # the solve reports a miss
+        res = d.solve(threshold=0.0, max_new_lights=1)
     assert not res.success
     assert any(
         w == f"threshold not reached: f = {res.objective:.4f} (T_f = 0.0)" for w in res.warnings
@@ -172,7 +174,8 @@ def test_unmet_threshold_is_reported_with_its_numbers():
 def test_compliance_report_names_every_stroke_and_pen():
     d = _back_stroke_designer()
     d.paint([0, 1, 2], pen="dark")
-    res = d.solve()
+    with pytest.warns(SolveWarning):  # the solve reports a miss
+        res = d.solve()
     assert set(res.compliance) == {"stroke 0 (bright)", "stroke 1 (dark)", "bright", "dark"}
     assert all(0.0 <= v <= 1.0 for v in res.compliance.values())
     assert res.compliance["bright"] >= cv.SolveOptions().compliance_floor

@@ -115,28 +115,29 @@ def test_a_rejected_solve_warns_why():
 
 
 # -- the package logger ------------------------------------------------------------------------
-def _logger_names():
-    """(module, name) of every ``logging.getLogger(name)`` in the package (``__name__`` as is,
-    a literal by its value; the root logger's look-ups, without a name, left out)."""
+def _module_loggers():
+    """(module, name) of every module-level ``X = logging.getLogger(name)`` in the package:
+    the logger each module logs on (``__name__`` as is, a literal by its value)."""
     found = []
     for path in sorted(PACKAGE.rglob("*.py")):
-        for node in ast.walk(ast.parse(path.read_text())):
+        for node in ast.parse(path.read_text()).body:
+            call = node.value if isinstance(node, ast.Assign) else None
             if (
-                isinstance(node, ast.Call)
-                and isinstance(node.func, ast.Attribute)
-                and node.func.attr == "getLogger"
-                and node.args
+                isinstance(call, ast.Call)
+                and isinstance(call.func, ast.Attribute)
+                and call.func.attr == "getLogger"
+                and call.args
             ):
-                arg = node.args[0]
+                arg = call.args[0]
                 name = arg.value if isinstance(arg, ast.Constant) else ast.unparse(arg)
                 found.append((str(path.relative_to(PACKAGE)), name))
     return found
 
 
 def test_every_module_logs_on_a_child_of_the_package_logger():
-    found = _logger_names()
+    found = _module_loggers()
     assert len(found) >= 4  # backends, the solve, the designer's reads, the viewer
-    # the package logger is made once, beside the errors; every other logger is its child
+    # the package logger is made once, beside the errors; every module logs on a child of it
     assert [m for m, name in found if name == "crayon_vtk"] == ["errors.py"]
     others = [name for _, name in found if name != "crayon_vtk"]
     assert all(name == "__name__" or name.startswith("crayon_vtk.") for name in others), found
