@@ -29,7 +29,22 @@ _REQUIRED = {"position", "focal_point", "intensity", "cone_angle"}
 
 
 def lights_to_json(lights, material=None, extra: dict | None = None) -> str:
-    """Spotlights (and optionally the material) as the JSON text :func:`load_lights` reads."""
+    """Spotlights (and optionally the material) as the JSON text :func:`load_lights` reads.
+
+    Parameters
+    ----------
+    lights : iterable of Spotlight
+        The rig.
+    material : Material, optional
+        Saved beside the lights.
+    extra : dict, optional
+        More top-level keys (``fixed_lights``).
+
+    Returns
+    -------
+    str
+        The JSON document, indented.
+    """
     doc = {"format": FORMAT, "version": VERSION, "lights": [s.to_dict() for s in lights]}
     if material is not None:
         doc["material"] = material.to_dict()
@@ -43,6 +58,22 @@ def save_lights(path, lights, material=None, *, fixed_lights=()) -> Path:
 
     The text is checked as :func:`load_lights` and :func:`load_fixed_lights` check it before
     anything is written, so a saved file always loads.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The file to write (replaced if it exists).
+    lights : iterable of Spotlight
+        The spotlights.
+    material : Material, optional
+        Saved beside the lights.
+    fixed_lights : iterable of FixedLight, optional
+        The scene's fixed lights (:func:`load_fixed_lights` reads them back).
+
+    Returns
+    -------
+    pathlib.Path
+        ``path``.
 
     Raises
     ------
@@ -82,7 +113,26 @@ def _reject_constant(value):
 
 
 def parse_lights(text: str, source: str = "<string>") -> list[Spotlight]:
-    """Parse and validate a lights JSON document; :class:`LightFileError` names the problem."""
+    """Parse and validate a lights JSON document; :class:`LightFileError` names the problem.
+
+    Parameters
+    ----------
+    text : str
+        The document.
+    source : str, optional
+        Where it came from, named in the error.
+
+    Returns
+    -------
+    list of Spotlight
+        The spotlights, in the file's order.
+
+    Raises
+    ------
+    LightFileError
+        Malformed JSON, a wrong format or version, too many lights, a light with missing,
+        unknown or out-of-range fields.
+    """
     try:
         doc = json.loads(text, parse_constant=_reject_constant)
     except LightFileError:
@@ -126,6 +176,16 @@ def parse_lights(text: str, source: str = "<string>") -> list[Spotlight]:
 def load_lights(path) -> list[Spotlight]:
     """Read a lights file written by :func:`save_lights` or ``LightDesigner.save``.
 
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The lights file.
+
+    Returns
+    -------
+    list of Spotlight
+        The spotlights, in the file's order.
+
     Raises
     ------
     LightFileError
@@ -135,9 +195,25 @@ def load_lights(path) -> list[Spotlight]:
 
 
 def load_fixed_lights(path) -> list:
-    """The fixed lights of a scene's design (``FixedLight``: the plotter's camera lights,
-    headlight and directional lights, fixed in the scene by a solve) saved beside its
-    spotlights by ``LightDesigner.save``; ``[]`` for a file without them.
+    """The fixed lights saved beside a design's spotlights by ``LightDesigner.save``.
+
+    ``FixedLight``: the plotter's camera lights, headlight and directional lights, fixed in
+    the scene by a solve; ``[]`` for a file without them.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The lights file.
+
+    Returns
+    -------
+    list of FixedLight
+        In the file's order.
+
+    Raises
+    ------
+    LightFileError
+        As :func:`load_lights`, and for a malformed fixed light.
 
     Examples
     --------

@@ -58,7 +58,17 @@ def _refuse(path, why: str) -> InvalidMeshError:
 # -- PLY ------------------------------------------------------------------------------------
 @dataclass
 class PlyProperty:
-    """One property of a PLY element: a scalar (``count`` None) or a list."""
+    """One property of a PLY element: a scalar (``count`` None) or a list.
+
+    Parameters
+    ----------
+    name : str
+        The property's name (``x``, ``vertex_indices``, ...).
+    code : str
+        numpy type code of the value(s), without byte order.
+    count : str, optional
+        numpy type code of a list's count; ``None`` for a scalar.
+    """
 
     name: str
     code: str  # numpy type code of the value(s), without byte order
@@ -67,6 +77,18 @@ class PlyProperty:
 
 @dataclass
 class PlyElement:
+    """One element of a PLY header: its name, how many it holds, its properties.
+
+    Parameters
+    ----------
+    name : str
+        ``vertex``, ``face``, ...
+    n : int
+        How many the body holds.
+    properties : list of PlyProperty
+        In the order of the header.
+    """
+
     name: str
     n: int
     properties: list
@@ -74,6 +96,18 @@ class PlyElement:
 
 @dataclass
 class PlyHeader:
+    """A PLY header, parsed: byte order, elements, where the body starts.
+
+    Parameters
+    ----------
+    order : str or None
+        ``"<"`` or ``">"`` for binary bodies, ``None`` for ascii.
+    elements : list of PlyElement
+        In the order of the header.
+    body_start : int
+        Offset of the body's first byte (after ``end_header``).
+    """
+
     order: str | None  # "<", ">" or None for ascii
     elements: list
     body_start: int
@@ -117,6 +151,18 @@ def _ply_property(path, words: list[str]) -> PlyProperty:
 
 def parse_ply_header(data: bytes, path) -> PlyHeader:
     """The format, elements and properties of a PLY file's header, checked.
+
+    Parameters
+    ----------
+    data : bytes
+        The whole file.
+    path : str or os.PathLike
+        Where it came from, named in the error.
+
+    Returns
+    -------
+    PlyHeader
+        The header's byte order, elements and body offset.
 
     Raises
     ------
@@ -555,6 +601,13 @@ def check_legacy_vtk(data: bytes, path) -> dict:
     ``string``, ``vtkIdType``, ``long``), are checked after VTK reads them
     (:func:`check_dataset`) only.
 
+    Parameters
+    ----------
+    data : bytes
+        The whole file.
+    path : str or os.PathLike
+        Where it came from, named in the error.
+
     Returns
     -------
     dict
@@ -662,6 +715,15 @@ def check_dataset(mesh, path, declared: dict | None = None) -> None:
     ``points`` and ``cells`` counts met (``declared`` from :func:`check_ply` or
     :func:`check_legacy_vtk`); every point (cell) array as long as the points (cells).
     A MultiBlock's blocks are checked each.
+
+    Parameters
+    ----------
+    mesh : pyvista.DataSet or pyvista.MultiBlock
+        What VTK read.
+    path : str or os.PathLike
+        Where it came from, named in the error.
+    declared : dict, optional
+        The ``points`` and ``cells`` counts the file declared.
 
     Raises
     ------

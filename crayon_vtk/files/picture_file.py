@@ -37,6 +37,16 @@ def _refuse(path, why: str) -> InvalidPictureError:
 def picture_format(data: bytes) -> str | None:
     """``"png"``, ``"jpeg"``, ``"bmp"``, ``"tiff"`` from a file's first bytes, else ``None``.
 
+    Parameters
+    ----------
+    data : bytes
+        The file's bytes (the first eight are enough).
+
+    Returns
+    -------
+    str or None
+        The format's name, or ``None`` for any other file.
+
     Examples
     --------
     >>> from crayon_vtk.files.picture_file import picture_format
@@ -66,6 +76,18 @@ def _check_pixels(path, width: int, height: int) -> tuple[int, int]:
 
 def check_png(data: bytes, path) -> tuple[int, int]:
     """Walk a PNG's chunks (lengths and CRCs) to ``IEND``; its (width, height).
+
+    Parameters
+    ----------
+    data : bytes
+        The whole file.
+    path : str or os.PathLike
+        Where it came from, named in the error.
+
+    Returns
+    -------
+    tuple of int
+        ``(width, height)`` in pixels, from ``IHDR``.
 
     Raises
     ------
@@ -99,7 +121,25 @@ def check_png(data: bytes, path) -> tuple[int, int]:
 
 
 def check_jpeg(data: bytes, path) -> tuple[int, int]:
-    """Walk a JPEG's marker segments to its scan, check it ends with ``EOI``; (width, height)."""
+    """Walk a JPEG's marker segments to its scan, check it ends with ``EOI``; (width, height).
+
+    Parameters
+    ----------
+    data : bytes
+        The whole file.
+    path : str or os.PathLike
+        Where it came from, named in the error.
+
+    Returns
+    -------
+    tuple of int
+        ``(width, height)`` in pixels, from the frame (SOF) segment.
+
+    Raises
+    ------
+    InvalidPictureError
+        No end-of-image marker (truncated), a segment past the end, no frame, too many pixels.
+    """
     if not data.rstrip(b"\x00").endswith(b"\xff\xd9"):
         raise _refuse(path, "truncated: the JPEG does not end with its end-of-image marker")
     pos, size = 2, None
@@ -125,7 +165,25 @@ def check_jpeg(data: bytes, path) -> tuple[int, int]:
 
 
 def check_bmp(data: bytes, path) -> tuple[int, int]:
-    """Check an uncompressed BMP holds the rows its header declares; (width, height)."""
+    """Check an uncompressed BMP holds the rows its header declares; (width, height).
+
+    Parameters
+    ----------
+    data : bytes
+        The whole file.
+    path : str or os.PathLike
+        Where it came from, named in the error.
+
+    Returns
+    -------
+    tuple of int
+        ``(width, height)`` in pixels, from the header.
+
+    Raises
+    ------
+    InvalidPictureError
+        A short header, a compressed or unusual bit depth, fewer bytes than the rows need.
+    """
     if len(data) < 34:
         raise _refuse(path, "truncated: the BMP header is incomplete")
     (offset,) = struct.unpack("<I", data[10:14])
@@ -141,7 +199,25 @@ def check_bmp(data: bytes, path) -> tuple[int, int]:
 
 
 def check_tiff(data: bytes, path) -> tuple[int, int]:
-    """Check a TIFF's first image directory and its strips or tiles lie in the file."""
+    """Check a TIFF's first image directory and its strips or tiles lie in the file.
+
+    Parameters
+    ----------
+    data : bytes
+        The whole file.
+    path : str or os.PathLike
+        Where it came from, named in the error.
+
+    Returns
+    -------
+    tuple of int
+        ``(width, height)`` in pixels, from the first image directory.
+
+    Raises
+    ------
+    InvalidPictureError
+        A short header or directory, data past the end, no strips or tiles, too many pixels.
+    """
     order = "<" if data[:2] == b"II" else ">"
     if len(data) < 8:
         raise _refuse(path, "truncated: the TIFF header is incomplete")

@@ -23,8 +23,24 @@ def _refuse(error: type[CrayonError], path, why: str) -> CrayonError:
 
 
 def open_regular(path, max_bytes: int, error: type[CrayonError] = CrayonError) -> int:
-    """An open read-only descriptor of ``path``, checked to be a regular file of at most
-    ``max_bytes`` bytes (the caller closes it).
+    """An open read-only descriptor of ``path``, checked to be a small enough regular file.
+
+    The file must be a regular file of at most ``max_bytes`` bytes; the caller closes the
+    descriptor.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The file to read.
+    max_bytes : int
+        The largest size accepted.
+    error : type of CrayonError
+        The error to raise, named for the caller's kind of file.
+
+    Returns
+    -------
+    int
+        The descriptor (``os.open``'s).
 
     Raises
     ------
@@ -53,6 +69,25 @@ def read_regular(path, max_bytes: int, error: type[CrayonError] = CrayonError) -
 
     At most ``max_bytes + 1`` bytes are read whatever ``stat`` said (a file that grows while
     it is read is refused, not read without end).
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The file to read.
+    max_bytes : int
+        The largest size accepted.
+    error : type of CrayonError
+        The error to raise, named for the caller's kind of file.
+
+    Returns
+    -------
+    bytes
+        The file's content.
+
+    Raises
+    ------
+    error
+        As :func:`open_regular`, and for a file that grew past ``max_bytes`` while read.
 
     Examples
     --------
@@ -110,12 +145,21 @@ def _fsync_folder(folder: str) -> None:
 
 
 def atomic_write(path, data: bytes) -> Path:
-    """Replace ``path`` by ``data`` atomically: a unique temporary file in the same folder,
-    written, flushed and synced, then renamed over the target, and the folder synced.
+    """Replace ``path`` by ``data`` atomically (a temporary file renamed over it).
+
+    A unique temporary file in the same folder is written, flushed and synced, then renamed
+    over the target, and the folder synced.
 
     An existing file keeps its mode (a 0600 file stays 0600); a new file gets ``0666`` less
     the umask. A symlink is followed: its target is replaced and the link stays a link. The
     temporary file is removed on any failure (``OSError`` from the system is raised as is).
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The file to replace or create.
+    data : bytes
+        Its new content.
 
     Returns
     -------

@@ -26,7 +26,7 @@ from .spotlight import LUMINANCE_WEIGHTS
 class Appearance:
     """Per-vertex colour coefficients of a surface.
 
-    Attributes
+    Parameters
     ----------
     ambient : (n, 3) float
         ``Ambient * AmbientColor`` (the mapped scalar colour where scalars show).
@@ -59,7 +59,20 @@ class Appearance:
 
     @classmethod
     def uniform(cls, material: Material, n: int) -> Appearance:
-        """A white surface with ``material``'s coefficients at ``n`` vertices."""
+        """A white surface with ``material``'s coefficients at ``n`` vertices.
+
+        Parameters
+        ----------
+        material : Material
+            The coefficients every vertex gets.
+        n : int
+            The number of vertices.
+
+        Returns
+        -------
+        Appearance
+            White, without emission.
+        """
         ones = np.ones((n, 3))
         return cls(
             ambient=material.ambient * ones,
@@ -72,7 +85,18 @@ class Appearance:
 
     @classmethod
     def concatenate(cls, parts) -> Appearance:
-        """One appearance from several, in order (the parts of a scene)."""
+        """One appearance from several, in order (the parts of a scene).
+
+        Parameters
+        ----------
+        parts : iterable of Appearance
+            The parts' appearances, in the order of their vertices.
+
+        Returns
+        -------
+        Appearance
+            Their rows, stacked.
+        """
         parts = list(parts)
         return cls(
             *(np.concatenate([getattr(p, f) for p in parts]) for f in cls.__dataclass_fields__)
@@ -80,6 +104,7 @@ class Appearance:
 
     @property
     def n(self) -> int:
+        """The number of vertices."""
         return len(self.specular_power)
 
     @property
@@ -88,16 +113,44 @@ class Appearance:
         return bool(np.any(self.specular > 0.0))
 
     def take(self, ids) -> Appearance:
-        """The rows ``ids`` (a sample of the vertices)."""
+        """The rows ``ids`` (a sample of the vertices).
+
+        Parameters
+        ----------
+        ids : (k,) int array-like
+            Vertex indices.
+
+        Returns
+        -------
+        Appearance
+            ``k`` rows.
+        """
         ids = np.asarray(ids)
         return Appearance(*(getattr(self, f)[ids] for f in self.__dataclass_fields__))
 
     def with_emission(self, emission) -> Appearance:
-        """A copy whose fixed term is ``emission`` (n, 3)."""
+        """A copy whose fixed term is ``emission``.
+
+        Parameters
+        ----------
+        emission : (n, 3) float array-like
+            The new fixed term.
+
+        Returns
+        -------
+        Appearance
+            The copy.
+        """
         return replace(self, emission=np.asarray(emission, dtype=float))
 
     def base_luminance(self) -> np.ndarray:
-        """(n,) luminance of the terms no designed light changes (ambient + emission)."""
+        """Luminance of the terms no designed light changes (ambient + emission).
+
+        Returns
+        -------
+        (n,) numpy.ndarray
+            One luminance per vertex.
+        """
         return (self.ambient + self.emission) @ np.asarray(LUMINANCE_WEIGHTS)
 
     def clip_luminance(self) -> np.ndarray:
@@ -107,6 +160,11 @@ class Appearance:
         before the luminance reaches 1 (red clips at 0.955 below): the diffuse light is
         raised, white, until the first channel of ``ambient + emission + diffuse * x``
         reaches 1. 1 on a white surface; the base luminance where a channel already clips.
+
+        Returns
+        -------
+        (n,) numpy.ndarray
+            One luminance per vertex.
 
         Examples
         --------
@@ -132,6 +190,16 @@ class Appearance:
         ``chroma`` is each light's colour divided by its luminance, so a light's grey
         intensity (intensity times luminance) times these coefficients is its contribution
         to the vertex's luminance.
+
+        Parameters
+        ----------
+        chroma : (m, 3) float array-like
+            Each light's colour divided by its luminance.
+
+        Returns
+        -------
+        diffuse, specular : (n, m) numpy.ndarray
+            The coefficients of each vertex for each light.
         """
         w = np.asarray(LUMINANCE_WEIGHTS)
         chroma = np.asarray(chroma, dtype=float)

@@ -18,6 +18,17 @@ class Material:
     specular contributions, so the paper's per-light ``k_d`` and ``k_s`` become one light
     intensity ``I_j`` scaled by these material-wide ``diffuse`` and ``specular`` factors.
 
+    Parameters
+    ----------
+    ambient : float, default: 0.1
+        ``vtkProperty.Ambient``.
+    diffuse : float, default: 0.9
+        ``vtkProperty.Diffuse``.
+    specular : float, default: 0.0
+        ``vtkProperty.Specular``.
+    specular_power : float, default: 20.0
+        ``vtkProperty.SpecularPower``.
+
     Examples
     --------
     >>> from crayon_vtk import Material
@@ -52,7 +63,23 @@ class Material:
 
     @classmethod
     def coerce(cls, material) -> Material:
-        """Accept ``None`` (defaults), a :class:`Material` or a mapping of its fields."""
+        """Accept ``None`` (defaults), a :class:`Material` or a mapping of its fields.
+
+        Parameters
+        ----------
+        material : Material or dict or None
+            What a caller passed.
+
+        Returns
+        -------
+        Material
+            ``material`` itself, or one made from it.
+
+        Raises
+        ------
+        InvalidMaterialError
+            For unknown keys, bad values or another type.
+        """
         if material is None:
             return cls()
         if isinstance(material, cls):
@@ -67,10 +94,23 @@ class Material:
         )
 
     def to_dict(self) -> dict:
+        """The coefficients as a JSON-ready dict (:meth:`coerce` reads it back).
+
+        Returns
+        -------
+        dict
+            ``{"ambient": ..., "diffuse": ..., "specular": ..., "specular_power": ...}``.
+        """
         return asdict(self)
 
     def apply_to(self, prop) -> None:
-        """Copy the coefficients onto a ``vtkProperty`` with a white colour."""
+        """Copy the coefficients onto a ``vtkProperty`` with a white colour.
+
+        Parameters
+        ----------
+        prop : vtkProperty
+            An actor's property (``actor.GetProperty()``).
+        """
         prop.SetColor(1.0, 1.0, 1.0)
         prop.SetAmbientColor(1.0, 1.0, 1.0)
         prop.SetDiffuseColor(1.0, 1.0, 1.0)

@@ -26,17 +26,27 @@ _FAR = 1e9
 class FixedLight:
     """A light the design keeps: directional, or following the camera.
 
-    Attributes
+    Parameters
     ----------
     kind : {"scene", "camera", "headlight"}
-    position, focal_point : (3,) float
+        VTK's light type.
+    position : (3,) float
         World coordinates for a scene light; camera coordinates (VTK's camera light frame)
         for a camera light; unused for the headlight (it sits at the camera).
+    focal_point : (3,) float
+        In the same frame as ``position``.
     positional : bool
+        A positional light (else directional).
     intensity : float
+        VTK's intensity.
     color : (3,) float
-    cone_angle, exponent : float
-    attenuation : (3,) float
+        The diffuse colour.
+    cone_angle : float, default: 30.0
+        Half-angle of a positional light's cone, degrees.
+    exponent : float, default: 1.0
+        The spot exponent.
+    attenuation : (3,) float, default: (1.0, 0.0, 0.0)
+        Constant, linear and quadratic attenuation.
     """
 
     kind: str
@@ -51,6 +61,18 @@ class FixedLight:
 
     @classmethod
     def from_vtk(cls, light) -> FixedLight:
+        """The fixed light a ``vtkLight`` is, its kind from VTK's light type.
+
+        Parameters
+        ----------
+        light : vtkLight
+            Any light of a renderer.
+
+        Returns
+        -------
+        FixedLight
+            Its parameters.
+        """
         if light.LightTypeIsHeadlight():
             kind = "headlight"
         elif light.LightTypeIsCameraLight():
@@ -70,7 +92,18 @@ class FixedLight:
         )
 
     def in_world(self, camera) -> FixedLight:
-        """This light as a scene light where ``camera`` (a vtkCamera) puts it."""
+        """This light as a scene light where ``camera`` puts it.
+
+        Parameters
+        ----------
+        camera : vtkCamera or None
+            The view; only a scene light may go without one.
+
+        Returns
+        -------
+        FixedLight
+            A scene light in world coordinates (``self`` for a scene light).
+        """
         if self.kind == "scene":
             return self
         if camera is None:
@@ -98,6 +131,16 @@ class FixedLight:
 
         A directional light becomes an omnidirectional positional light ``_FAR * scale``
         away along its direction, without attenuation.
+
+        Parameters
+        ----------
+        scale : float
+            The scene's size; a directional light is placed this far times ``_FAR``.
+
+        Returns
+        -------
+        Spotlight
+            The equivalent spotlight.
         """
         if self.kind != "scene":
             raise ValueError("place a camera light in the world first (in_world)")
@@ -123,8 +166,13 @@ class FixedLight:
         )
 
     def to_dict(self) -> dict:
-        """JSON-ready fields (what
-        :func:`crayon_vtk.exchange.light_file.load_fixed_lights` reads)."""
+        """JSON-ready fields.
+
+        Returns
+        -------
+        dict
+            What :func:`crayon_vtk.exchange.light_file.load_fixed_lights` reads.
+        """
         return {
             "kind": self.kind,
             "position": list(self.position),
@@ -138,7 +186,13 @@ class FixedLight:
         }
 
     def to_vtk(self):
-        """A ``pv.Light`` of this kind with these parameters."""
+        """A ``pv.Light`` of this kind with these parameters.
+
+        Returns
+        -------
+        pyvista.Light
+            A new light.
+        """
         import pyvista as pv
 
         light = pv.Light(
@@ -160,6 +214,18 @@ class FixedLight:
 
 def split_lights(lights) -> tuple[list[Spotlight], list[FixedLight]]:
     """Designable spotlights and fixed lights from ``vtkLight``s (switched-off ones dropped).
+
+    Parameters
+    ----------
+    lights : iterable of vtkLight
+        A renderer's lights.
+
+    Returns
+    -------
+    spots : list of Spotlight
+        The positional scene lights, which a design may move.
+    fixed : list of FixedLight
+        The others: camera lights, the headlight, directional lights.
 
     Examples
     --------

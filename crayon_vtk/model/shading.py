@@ -33,6 +33,17 @@ _SPEC_FLOOR = 1e-5  # VTK's max(1e-5, R.V) before the power
 class Effects:
     """Which terms of the lighting formula are simulated.
 
+    Parameters
+    ----------
+    specular : bool, default: True
+        The Phong highlight.
+    cone : bool, default: True
+        The spotlights' cone falloff.
+    attenuation : bool, default: True
+        Distance attenuation.
+    shadows : bool, default: False
+        Shadow rays (VTK's default pipeline renders none).
+
     Examples
     --------
     >>> from crayon_vtk import Effects, Material, Spotlight
@@ -48,6 +59,20 @@ class Effects:
 
     @classmethod
     def for_scene(cls, lights, material: Material) -> Effects:
+        """The effects a rig of ``lights`` on ``material`` shows (the others cost nothing).
+
+        Parameters
+        ----------
+        lights : iterable of Spotlight
+            The rig.
+        material : Material
+            The surface's coefficients.
+
+        Returns
+        -------
+        Effects
+            Specular if the material has a highlight, cone and attenuation if a light has.
+        """
         lights = list(lights)
         return cls(
             specular=material.has_specular and bool(lights),
@@ -57,10 +82,23 @@ class Effects:
 
     @classmethod
     def full(cls) -> Effects:
+        """Every effect VTK renders: specular, cone and attenuation (no shadows).
+
+        Returns
+        -------
+        Effects
+            The full set.
+        """
         return cls(True, True, True)
 
     def names(self) -> list[str]:
-        """Names of the simulated effects, e.g. ``['diffuse', 'cone']``."""
+        """Names of the simulated effects, e.g. ``['diffuse', 'cone']``.
+
+        Returns
+        -------
+        list of str
+            ``"diffuse"`` first, then those switched on.
+        """
         on = ["diffuse"]
         on += [
             name for name in ("specular", "cone", "attenuation", "shadows") if getattr(self, name)

@@ -60,6 +60,12 @@ def creates_shadow(light) -> bool:
     Parameters
     ----------
     light : Spotlight or vtkLight
+        A light of the scene.
+
+    Returns
+    -------
+    bool
+        Switched on, not the headlight, and directional or a spotlight under 90 degrees.
 
     Examples
     --------
@@ -109,6 +115,17 @@ def light_actor_bounds(light) -> np.ndarray | None:
 
     ``Renderer.add_light`` adds one for every positional light with a cone below 90 degrees;
     invisible, it still counts in the box the baker fits its light cameras to.
+
+    Parameters
+    ----------
+    light : Spotlight or vtkLight
+        A light of the scene, in world coordinates.
+
+    Returns
+    -------
+    (6,) numpy.ndarray or None
+        ``(xmin, xmax, ymin, ymax, zmin, zmax)`` of the light actor; ``None`` for a light
+        without one.
     """
     light = _as_vtk_light(light)
     if not (light.GetPositional() and light.GetConeAngle() < 90.0):
@@ -125,6 +142,16 @@ def prop_bounds(renderer) -> np.ndarray | None:
     grids included); light actors are left out here because they move with the lights
     (:meth:`ShadowMaps.scene_bounds` adds them back for a given rig). This is what
     ``ShadowMaps(..., bounds=)`` takes for a plotter's scene.
+
+    Parameters
+    ----------
+    renderer : vtkRenderer
+        The scene's renderer (``plotter.renderer``).
+
+    Returns
+    -------
+    (6,) numpy.ndarray or None
+        ``(xmin, xmax, ymin, ymax, zmin, zmax)``; ``None`` for a renderer without props.
     """
     props = renderer.GetViewProps()
     props.InitTraversal()
@@ -164,7 +191,7 @@ def _box_near_far(bounds: np.ndarray, origin, direction) -> tuple[float, float]:
 class LightCamera:
     """The camera VTK's baker renders a light's shadow map with.
 
-    Attributes
+    Parameters
     ----------
     camera : vtkCamera
     matrix : (4, 4) float
@@ -184,7 +211,20 @@ class LightCamera:
 
     @classmethod
     def build(cls, light: vtkLight, bounds) -> LightCamera:
-        """``vtkShadowMapBakerPass::BuildCameraLight``: ``light`` and the scene box ``bounds``."""
+        """``vtkShadowMapBakerPass::BuildCameraLight``: ``light`` and the scene box ``bounds``.
+
+        Parameters
+        ----------
+        light : vtkLight
+            A light in world coordinates.
+        bounds : (6,) float
+            The scene box the camera's frustum is fitted to.
+
+        Returns
+        -------
+        LightCamera
+            Perspective for a positional light, parallel for a directional one.
+        """
         bounds = np.asarray(bounds, dtype=float)
         cam = vtkCamera()
         pos = np.array(light.GetTransformedPosition(), dtype=float)
@@ -225,7 +265,12 @@ class LightCamera:
         return cls(cam, bias @ proj @ view, near, far, bool(cam.GetParallelProjection()))
 
     def project(self, points) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Map coordinates, normalised light depth and in-frustum mask of ``points`` (n, 3).
+        """Map coordinates, normalised light depth and in-frustum mask of ``points``.
+
+        Parameters
+        ----------
+        points : (n, 3) float
+            World points.
 
         Returns
         -------
@@ -324,7 +369,18 @@ class ShadowMaps:
 
     # -- the scene box and cameras ---------------------------------------------------------
     def scene_bounds(self, lights) -> np.ndarray:
-        """(6,) box the baker fits its light cameras to, for a scene holding ``lights``."""
+        """The box the baker fits its light cameras to, for a scene holding ``lights``.
+
+        Parameters
+        ----------
+        lights : sequence of vtkLight
+            The scene's lights in world coordinates (their light actors count).
+
+        Returns
+        -------
+        (6,) numpy.ndarray
+            ``(xmin, xmax, ymin, ymax, zmin, zmax)``.
+        """
         box = self.bounds.copy()
         if self.light_actors:
             for light in lights:
@@ -334,7 +390,20 @@ class ShadowMaps:
         return box
 
     def light_cameras(self, lights, *, camera=None) -> list[LightCamera | None]:
-        """The light camera of each light of the scene, None for a light without a map."""
+        """The light camera of each light of the scene, None for a light without a map.
+
+        Parameters
+        ----------
+        lights : sequence of Spotlight or vtkLight
+            Every light of the renderer.
+        camera : vtkCamera or pyvista.Camera, optional
+            The view, needed only to place camera lights.
+
+        Returns
+        -------
+        list of LightCamera or None
+            One per light, in order.
+        """
         placed = [_world_light(light, camera) for light in lights]
         box = self.scene_bounds(placed)
         return [
@@ -397,9 +466,19 @@ class ShadowMaps:
         return np.where(covered, value, self.background).astype(np.float32)
 
     def bake(self, light_camera: LightCamera) -> np.ndarray:
-        """The exponential map of one light camera: (resolution, resolution) float32, row 0
-        at the bottom (texture t = 0), ``exp(c * ldepth)`` of the nearest surface per texel
-        and :attr:`background` where no surface is seen."""
+        """The exponential map of one light camera.
+
+        Parameters
+        ----------
+        light_camera : LightCamera
+            The light's camera (:meth:`light_cameras`).
+
+        Returns
+        -------
+        (resolution, resolution) numpy.ndarray of float32
+            Row 0 at the bottom (texture t = 0): ``exp(c * ldepth)`` of the nearest surface
+            per texel, and :attr:`background` where no surface is seen.
+        """
         return self._texel_values(light_camera, *self._render(light_camera))
 
     # -- sampling ----------------------------------------------------------------------------
@@ -410,12 +489,45 @@ class ShadowMaps:
 
         Points outside the light's frustum get 1 (VTK gives them ``1 + 7a``, but a spotlight
         casts no light there and a directional camera covers the whole scene box).
+
+        Parameters
+        ----------
+        light_camera : LightCamera
+            The camera ``shadow_map`` was baked with.
+        shadow_map : (resolution, resolution) numpy.ndarray
+            From :meth:`bake`.
+        points : (n, 3) float
+            World points on the surface.
+        attenuation : float, optional
+            The light's ``ShadowAttenuation`` (1: full shadow).
+
+        Returns
+        -------
+        (n,) numpy.ndarray
+            The shadow factor at each point, in [0, 1].
         """
         return self._sample(light_camera, points, attenuation, lambda y, x: shadow_map[y, x])
 
     def bake_and_sample(self, light_camera: LightCamera, points, *, attenuation: float = 1.0):
-        """``sample(light_camera, bake(light_camera), points)``: (n,) factor, converting only
-        the texels the points read (a few per point instead of the whole map)."""
+        """``sample(light_camera, bake(light_camera), points)``, converting only what it reads.
+
+        Only the texels the points read are converted (a few per point instead of the whole
+        map).
+
+        Parameters
+        ----------
+        light_camera : LightCamera
+            The light's camera (:meth:`light_cameras`).
+        points : (n, 3) float
+            World points on the surface.
+        attenuation : float, optional
+            The light's ``ShadowAttenuation`` (1: full shadow).
+
+        Returns
+        -------
+        (n,) numpy.ndarray
+            The shadow factor at each point, in [0, 1].
+        """
         depth, covered = self._render(light_camera)
         return self._sample(
             light_camera,
@@ -582,7 +694,18 @@ class ShadowTerm:
         self._held: dict | None = None
 
     def world_lights(self, lights: LightArrays) -> list[vtkLight]:
-        """The rig as positional ``vtkLight``s in world coordinates (geometry only)."""
+        """The rig as positional ``vtkLight``s in world coordinates (geometry only).
+
+        Parameters
+        ----------
+        lights : LightArrays
+            The rig, in the solver's frame.
+
+        Returns
+        -------
+        list of vtkLight
+            One per light.
+        """
         pos = self.frame.to_world(lights.position)
         out = []
         for j in range(lights.m):
@@ -609,9 +732,11 @@ class ShadowTerm:
         return None
 
     def hold(self) -> None:
-        """Keep each light's column as it is next baked, however the light then moves, until
-        :meth:`release` (the solver holds them through one optimisation: a rebake mid-way
-        makes f jump, and the optimiser then spends evaluations on the jump)."""
+        """Keep each light's column as it is next baked, however the light then moves.
+
+        Until :meth:`release`: the solver holds them through one optimisation (a rebake
+        mid-way makes f jump, and the optimiser then spends evaluations on the jump).
+        """
         self._held = {}
 
     def release(self) -> None:
@@ -619,7 +744,18 @@ class ShadowTerm:
         self._held = None
 
     def factors(self, lights: LightArrays) -> np.ndarray:
-        """(n, m) float in [0, 1]: the factor of each light of ``lights`` at the points."""
+        """The shadow factor of each light of ``lights`` at the points.
+
+        Parameters
+        ----------
+        lights : LightArrays
+            The rig, in the solver's frame.
+
+        Returns
+        -------
+        (n, m) numpy.ndarray
+            In [0, 1]: 1 lit, 0 in full shadow.
+        """
         held = self._held
         if held is not None and all(j in held for j in range(lights.m)):
             self.reuses += lights.m

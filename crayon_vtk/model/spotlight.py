@@ -180,20 +180,35 @@ class Spotlight:
 
     @property
     def is_soft(self) -> bool:
-        """Whether this is a soft spot: its exponent is :func:`soft_exponent` of its cone, so
-        the solver keeps the two tied and no cone edge shows on the model."""
+        """Whether this is a soft spot: its exponent is :func:`soft_exponent` of its cone.
+
+        The solver then keeps the two tied, and no cone edge shows on the model.
+        """
         return self.is_spot and math.isclose(
             self.exponent, soft_exponent(self.cone_angle), rel_tol=1e-9, abs_tol=1e-12
         )
 
     @property
     def exponent_slope(self) -> float:
-        """d(exponent)/d(cone) per radian: :func:`soft_exponent_slope` for a soft spot, else 0."""
+        """The exponent's derivative by the cone, per radian (0 unless a soft spot).
+
+        :func:`soft_exponent_slope` for a soft spot, else 0.
+        """
         return soft_exponent_slope(self.cone_angle) if self.is_soft else 0.0
 
     @classmethod
     def soft(cls, **fields) -> Spotlight:
         """A soft spot: ``exponent`` set from ``cone_angle`` by :func:`soft_exponent`.
+
+        Parameters
+        ----------
+        **fields
+            :class:`Spotlight`'s fields but ``exponent``.
+
+        Returns
+        -------
+        Spotlight
+            The soft spot.
 
         Examples
         --------
@@ -207,6 +222,7 @@ class Spotlight:
 
     @property
     def has_attenuation(self) -> bool:
+        """Whether the light fades with distance (attenuation other than ``(1, 0, 0)``)."""
         return self.attenuation != (1.0, 0.0, 0.0)
 
     @property
@@ -215,12 +231,29 @@ class Spotlight:
         return self.intensity * luminance(self.color)
 
     def replace(self, **changes) -> Spotlight:
-        """A copy with some fields changed (validated again)."""
+        """A copy with some fields changed (validated again).
+
+        Parameters
+        ----------
+        **changes
+            Fields and their new values.
+
+        Returns
+        -------
+        Spotlight
+            The copy.
+        """
         return replace(self, **changes)
 
     # -- VTK -----------------------------------------------------------------------------
     def to_vtk(self):
-        """A ``pv.Light`` (a ``vtkLight``): scene light, positional, with these parameters."""
+        """A ``pv.Light`` (a ``vtkLight``): scene light, positional, with these parameters.
+
+        Returns
+        -------
+        pyvista.Light
+            A new light, in world coordinates.
+        """
         import pyvista as pv
 
         light = pv.Light(
@@ -241,6 +274,16 @@ class Spotlight:
     @classmethod
     def from_vtk(cls, light) -> Spotlight:
         """The exact inverse of :meth:`to_vtk` for any positional ``vtkLight``.
+
+        Parameters
+        ----------
+        light : vtkLight
+            A positional light (``pyvista.Light`` included).
+
+        Returns
+        -------
+        Spotlight
+            Its parameters.
 
         Raises
         ------
@@ -265,6 +308,13 @@ class Spotlight:
 
     # -- JSON ----------------------------------------------------------------------------
     def to_dict(self) -> dict:
+        """The fields as a JSON-ready dict (``Spotlight(**d)`` reads it back).
+
+        Returns
+        -------
+        dict
+            Lists for the vectors, floats for the rest.
+        """
         return {
             "position": list(self.position),
             "focal_point": list(self.focal_point),
