@@ -187,7 +187,7 @@ def test_cli_match_writes_lights_and_comparison(scene, tmp_path):
     assert 1 <= len(lights) <= 4
     sheet = np.asarray(Image.open(out / "match.png"))
     assert sheet.shape[1] == 3 * WINDOW[0]
-    # a bad picture is a named error on the command line: exit code 2
+    # a bad picture is a named error on the command line: exit code 3 (bad input)
     Image.fromarray(picture[:-20]).save(tmp_path / "small.png")
     assert (
         main(
@@ -201,7 +201,7 @@ def test_cli_match_writes_lights_and_comparison(scene, tmp_path):
                 str(out),
             ]
         )
-        == 2
+        == 3
     )
 
 
