@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import importlib
 import inspect
+import os
 import re
 
 import pytest
@@ -22,7 +23,9 @@ import crayon_vtk
 
 from .conftest import ROOT
 
-numpydoc_validate = pytest.importorskip("numpydoc.validate", reason="needs numpydoc (dev group)")
+if os.environ.get("CI", "").lower() != "true":  # under CI a missing numpydoc fails collection
+    pytest.importorskip("numpydoc", reason="needs numpydoc (the dev dependency group)")
+import numpydoc.validate as numpydoc_validate  # noqa: E402
 from numpydoc.docscrape import get_doc_object  # noqa: E402
 
 #: The codes pyvista does not enforce (its pyproject.toml says why, one line each).
