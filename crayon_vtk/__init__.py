@@ -11,6 +11,7 @@ from importlib import import_module
 from .errors import (
     BackendUnavailableError,
     CrayonError,
+    CrayonWarning,
     InvalidArgumentError,
     InvalidLightError,
     InvalidMaterialError,
@@ -19,8 +20,10 @@ from .errors import (
     InvalidPictureError,
     InvalidStrokeError,
     LightFileError,
+    SceneWarning,
     SolveCancelled,
     SolveError,
+    SolveWarning,
     WebMessageError,
 )
 
@@ -32,6 +35,7 @@ _LAZY = {
     "LightDesigner": ".session.designer",
     "Material": ".model.material",
     "PreparedMesh": ".model.mesh",
+    "Report": ".report",
     "SolveOptions": ".solve.solver",
     "SolveResult": ".solve.solver",
     "Spotlight": ".model.spotlight",
@@ -42,6 +46,7 @@ _LAZY = {
 __all__ = [
     "BackendUnavailableError",
     "CrayonError",
+    "CrayonWarning",
     "Effects",
     "InvalidArgumentError",
     "InvalidLightError",
@@ -54,10 +59,13 @@ __all__ = [
     "LightFileError",
     "Material",
     "PreparedMesh",
+    "Report",
+    "SceneWarning",
     "SolveCancelled",
     "SolveError",
     "SolveOptions",
     "SolveResult",
+    "SolveWarning",
     "Spotlight",
     "WebMessageError",
     "load_lights",
@@ -83,7 +91,7 @@ _SUBMODULES = {
     )},
     **{m: f".session.{m}" for m in ("designer", "match")},
     **{m: f".ui.{m}" for m in ("overlays", "plotter_component", "viewer", "web", "web_guard")},
-    **{m: f".{m}" for m in ("cli", "data", "demo", "errors")},
+    **{m: f".{m}" for m in ("cli", "data", "demo", "errors", "report")},
 }  # fmt: skip
 
 
