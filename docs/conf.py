@@ -1,6 +1,7 @@
 """Sphinx configuration: the API reference and the gallery built from demos/, offscreen.
 
-Build with ``pip install ".[docs]" && sphinx-build -b html docs docs/_build/html``.
+Build with ``pip install . --group docs && sphinx-build -b html docs docs/_build/html``
+(pip >= 25.1).
 """
 
 from __future__ import annotations
