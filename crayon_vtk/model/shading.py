@@ -58,15 +58,15 @@ class Effects:
     shadows: bool = False
 
     @classmethod
-    def for_scene(cls, lights, material: Material) -> Effects:
+    def for_scene(cls, lights, material: Material | Appearance) -> Effects:
         """The effects a rig of ``lights`` on ``material`` shows (the others cost nothing).
 
         Parameters
         ----------
         lights : iterable of Spotlight
             The rig.
-        material : Material
-            The surface's coefficients.
+        material : Material or Appearance
+            The surface's coefficients (uniform, or per vertex for a scene).
 
         Returns
         -------
@@ -248,7 +248,7 @@ def shade(
     points,
     normals,
     lights: LightArrays,
-    material: Material,
+    material: Material | Appearance,
     *,
     eye=None,
     effects: Effects | None = None,
@@ -344,6 +344,11 @@ def shade(
     I = lights.intensity
     c = c + (kd * df) @ I
 
+    # Without the specular term its factors are scalar zeros that broadcast (Vr is read only
+    # under effects.specular).
+    pw: np.ndarray | float
+    sf: np.ndarray | float
+    rv: np.ndarray | float
     if effects.specular:
         if eye is None:
             raise ValueError("the specular term needs an eye position")
@@ -356,7 +361,7 @@ def shade(
         sf = np.where(active, att * pw, 0.0)
         c = c + (ks * sf) @ I
     else:
-        pw = sf = rv = Vr = 0.0
+        pw = sf = rv = 0.0
 
     if not want_grad:
         return c
