@@ -298,6 +298,11 @@ def shade(
     N = np.asarray(normals, dtype=float)
     n, m = len(X), lights.m
     want_grad = weights is not None or jacobian
+    # Per-vertex (n,) / (n, m) coefficients of an Appearance, or a Material's scalars.
+    ka: np.ndarray | float
+    kd: np.ndarray | float
+    ks: np.ndarray | float
+    p: np.ndarray | float
     if isinstance(material, Appearance):
         ka = material.base_luminance()
         kd, ks = material.light_coefficients(lights.chroma)
@@ -439,6 +444,8 @@ def shade_rgb(
     zeros, ones = np.zeros((n, 3)), np.ones((n, 3))
     unit_diffuse = Appearance(zeros, ones, zeros, appearance.specular_power, zeros, np.ones(n))
     unit_specular = Appearance(zeros, zeros, ones, appearance.specular_power, zeros, np.ones(n))
+    chroma = lights.chroma
+    assert chroma is not None  # LightArrays.__post_init__ fills it
     for j in range(lights.m):
         one = LightArrays(
             *(getattr(lights, f)[j : j + 1] for f in LightArrays.__dataclass_fields__)
@@ -446,8 +453,8 @@ def shade_rgb(
         column = None if shadow is None else np.asarray(shadow)[:, j : j + 1]
         kw = dict(eye=eye, effects=effects, shadow=column)
         diffuse = shade(points, normals, one, unit_diffuse, **kw)
-        rgb = rgb + appearance.diffuse * lights.chroma[j] * diffuse[:, None]
+        rgb = rgb + appearance.diffuse * chroma[j] * diffuse[:, None]
         if appearance.has_specular and (effects is None or effects.specular):
             specular = shade(points, normals, one, unit_specular, **kw)
-            rgb = rgb + appearance.specular * lights.chroma[j] * specular[:, None]
+            rgb = rgb + appearance.specular * chroma[j] * specular[:, None]
     return rgb

@@ -133,8 +133,12 @@ class LightSphere:
                     cone_angle=MIN_SOFT_CONE_DEG,
                 )
             return Spotlight(
-                position=position, focal_point=self.center, intensity=intensity, cone_angle=10.0
+                position=tuple(position),
+                focal_point=tuple(self.center),
+                intensity=intensity,
+                cone_angle=10.0,
             )
+        assert self.contributions is not None  # score() sets it with points
         share = self.contributions[:, index]
         if self.subtractive and self.signs is not None:
             # the pen that scored this bin most decides: dark -> a subtractive light

@@ -182,9 +182,10 @@ class RigParameters:
         """(m,) intensities before clipping (the barrier acts on these)."""
         return self._state(x)[1]
 
-    def arrays(self, x) -> tuple[LightArrays, list]:
-        """LightArrays for ``x`` (intensity clipped to >= 0, cone to VTK's range) and the
-        per-light derivative pieces needed by :meth:`chain`."""
+    def arrays(self, x) -> tuple[LightArrays, tuple[list, np.ndarray, np.ndarray]]:
+        """LightArrays for ``x`` (intensity clipped to >= 0, cone to VTK's range) and what
+        :meth:`chain` needs: the per-light derivative pieces (four (3,) arrays each), the (m,)
+        colour luminances and the (m,) intensities before clipping."""
         angles, inten, cone = self._state(x)
         pos, dirs, pieces = [], [], []
         for L, ang in zip(self.lights, angles):

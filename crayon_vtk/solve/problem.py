@@ -9,7 +9,9 @@ new lights, and the stopping test's compliance check. The session object only ke
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+import dataclasses
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -22,6 +24,10 @@ from .light_sphere import LightSphere
 from .objective import PAPER_WEIGHTS
 from .sampling import srn_sample
 from .target import TargetField, build_target
+
+if TYPE_CHECKING:  # the solver and the mesh import this module's neighbours
+    from ..model.mesh import PreparedMesh
+    from .solver import SolveOptions
 
 #: Hit vertices whose bin visibility is ray cast (32 x 400 bins cost 0.13 s on the pelvis).
 VISIBILITY_SAMPLE = 32
@@ -77,7 +83,7 @@ class SolveProblem:
     rng : numpy.random.Generator, the solve's seeded generator (sphere visibility sample)
     """
 
-    prepared: object
+    prepared: PreparedMesh
     frame: Frame
     strokes: list
     field: TargetField
@@ -87,10 +93,11 @@ class SolveProblem:
     requested: np.ndarray
     other_ids: np.ndarray
     backend_problem: Problem
-    options: object
+    options: SolveOptions
     rng: np.random.Generator
-    warnings: list = field(default_factory=list)
-    _visibility: tuple | None = field(default=None, repr=False)
+    # dataclasses.field by its module: the attribute ``field`` shadows the name here
+    warnings: list = dataclasses.field(default_factory=list)
+    _visibility: tuple | None = dataclasses.field(default=None, repr=False)
 
     @property
     def n_hits(self) -> int:

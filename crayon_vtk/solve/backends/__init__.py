@@ -14,6 +14,7 @@ import platform
 import statistics
 import time
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -21,6 +22,9 @@ from ...errors import BackendUnavailableError, CrayonError, InvalidArgumentError
 from ...files.safe_io import atomic_write, read_regular
 from .base import ObjectiveBackend, Problem
 from .numpy_backend import NumpyBackend
+
+if TYPE_CHECKING:
+    from ...model.shading import LightArrays
 
 log = logging.getLogger(__name__)
 
@@ -174,7 +178,7 @@ def _write_cache(entries: dict) -> None:
         log.info("backend auto: could not store the measurement in %s (%s)", path, exc)
 
 
-def _timing_problem(n: int) -> tuple[Problem, object]:
+def _timing_problem(n: int) -> tuple[Problem, LightArrays]:
     """``n`` vertices on a sphere with cones and no specular (the default material: numpy's
     specular term would make it 1.5x dearer, and a scene without one would then take the GPU
     where numpy is faster), and a rig of AUTO_LIGHTS spots."""
@@ -230,7 +234,7 @@ def measure(n: int, gpu: ObjectiveBackend, repeats: int = AUTO_REPEATS) -> dict:
     ref.set_problem(problem)
     gpu.set_problem(problem)
     gpu.data_terms_and_grad(lights, 0.05, 1e-3)  # compile the passes outside the timing
-    times = {"numpy": [], "gpu": []}
+    times: dict[str, list[float]] = {"numpy": [], "gpu": []}
     start = time.perf_counter()
     while len(times["gpu"]) < repeats or (
         time.perf_counter() - start < AUTO_BUDGET_S and len(times["gpu"]) < _AUTO_MAX_REPEATS
@@ -279,6 +283,7 @@ def auto_choice(n_vertices: int, render_window=None) -> tuple[str, dict, Objecti
             _AUTO_CACHE[size] = record  # no context now: none later in this process either
             return "numpy", record, None
     if record is None:
+        assert gpu is not None  # made above, or the function returned
         record = dict(measure(timed_size(size), gpu), source="measured")
         entries = _read_cache()
         entries.setdefault(_machine(), {})[str(size)] = {
@@ -337,6 +342,7 @@ def make_backend(name: str, n_vertices: int, render_window=None) -> ObjectiveBac
         1e3 * record["gpu_s"],
     )
     if choice == "gpu":
+        assert gpu is not None  # auto_choice makes one before it can choose it
         return gpu
     if gpu is not None:
         gpu.close()

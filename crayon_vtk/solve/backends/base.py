@@ -18,11 +18,21 @@ on the lights and is added by :mod:`crayon_vtk.solve.objective`.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Protocol
 
 import numpy as np
 
+from ...model.appearance import Appearance
 from ...model.material import Material
 from ...model.shading import Effects, LightArrays
+
+
+class ShadowFactors(Protocol):
+    """What a problem's ``shadows`` gives: per-vertex shadow factors of a rig."""
+
+    def factors(self, lights: LightArrays) -> np.ndarray:
+        """(n, m) float in [0, 1]: the shadow factor of each vertex under each light."""
+        ...
 
 
 @dataclass
@@ -35,14 +45,15 @@ class Problem:
     targets : (n,) float, in [0, 1]
     weights : (n,) float, >= 0
     groups : (n,) int, 0 for hit vertices, 1 for the V_other sample
-    material : Material
+    material : Material or Appearance
+        Uniform coefficients, or per-vertex colours (n rows) of a user's scene.
     eye : (3,) float or None
     effects : Effects
     exposure_gain, exposure_cap : (n,) float, optional
         Over-exposure penalty: a vertex adds ``exposure_gain * max(0, c - exposure_cap)`` to
         its ``|seen(c, t) - t|`` (VTK clamps at 1, so detail pushed past it is lost). None:
         no penalty.
-    shadows : object, optional
+    shadows : ShadowFactors, optional
         Only when ``effects.shadows``: ``shadows.factors(lights)`` gives the (n, m) shadow
         factor of these vertices under a :class:`LightArrays` rig (VTK's shadow maps).
     """
@@ -52,12 +63,12 @@ class Problem:
     targets: np.ndarray
     weights: np.ndarray
     groups: np.ndarray
-    material: Material
+    material: Material | Appearance
     eye: np.ndarray | None
     effects: Effects
     exposure_gain: np.ndarray | None = None
     exposure_cap: np.ndarray | None = None
-    shadows: object | None = None
+    shadows: ShadowFactors | None = None
 
     @property
     def n(self) -> int:
@@ -82,6 +93,12 @@ class ObjectiveBackend:
     def set_problem(self, problem: Problem) -> None:
         """Upload/keep a problem; later calls evaluate rigs against it."""
         self.problem = problem
+
+    @property
+    def _problem(self) -> Problem:
+        """The problem of :meth:`set_problem`, which every evaluation follows."""
+        assert self.problem is not None, "set_problem() comes before an evaluation"
+        return self.problem
 
     def data_terms(self, lights: LightArrays, softness: float = 0.0) -> np.ndarray:
         """(2,) float: weighted |seen(c, t) - t| summed over hit and other vertices."""

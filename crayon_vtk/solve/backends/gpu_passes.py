@@ -64,9 +64,21 @@ class GpuPasses:
         self.programs = ProgramCache(window)
         self.problem: Problem | None = None
         self.buffers: ProblemBuffers | None = None
-        self.shadow = None
+        self.shadow: np.ndarray | None = None
 
     # -- problem and GL objects ------------------------------------------------------------
+    @property
+    def _problem(self) -> Problem:
+        """The uploaded problem: every pass follows :meth:`upload`."""
+        assert self.problem is not None, "upload() comes before a pass"
+        return self.problem
+
+    @property
+    def _buffers(self) -> ProblemBuffers:
+        """The uploaded problem's GL objects: every pass follows :meth:`upload`."""
+        assert self.buffers is not None, "upload() comes before a pass"
+        return self.buffers
+
     def upload(self, problem: Problem, side: int) -> None:
         """Upload ``problem``'s vertex data into ``side`` x ``side`` textures; zero the targets."""
         if self.buffers is None or self.buffers.side != side:
@@ -97,7 +109,7 @@ class GpuPasses:
 
         Call it before the context is made current: a bake renders in the maps' own window.
         """
-        shadows = self.problem.shadows
+        shadows = self._problem.shadows
         if shadows is None or lights.m == 0:
             self.shadow = None
         else:
@@ -108,14 +120,14 @@ class GpuPasses:
         """(2,) float32: the shading pass reduced to its 1x1 texel (hit, other)."""
         self.shade(lights, softness, intensity=False)
         self.reduce()
-        return download(self.buffers.levels[-1].texture, 1, 2)
+        return download(self._buffers.levels[-1].texture, 1, 2)
 
     def intensities(self, lights: LightArrays, softness: float) -> np.ndarray:
         """(n,) float32 unclamped intensities, read back from the shading pass's texture."""
         self.shade(lights, softness, intensity=True)
-        side = self.buffers.side
-        out = download(self.buffers.levels[0].texture, side * side, 2)
-        return out.reshape(-1, 2)[: self.problem.n, 0]
+        side = self._buffers.side
+        out = download(self._buffers.levels[0].texture, side * side, 2)
+        return out.reshape(-1, 2)[: self._problem.n, 0]
 
     def gradient(self, lights: LightArrays, softness: float, abs_eps: float, grad) -> np.ndarray:
         """(2,) float smoothed data terms; their gradient is written into ``grad``.
@@ -127,14 +139,14 @@ class GpuPasses:
         """
         m = lights.m
         sums = np.zeros(2)
-        if not self.buffers.grad_levels:
-            side = max(self.buffers.side // GRAD_BLOCK, 1)
-            self.buffers.grad_levels = create_pyramid(self.window, side, GRAD_TARGETS)
-            self.buffers.clear(self.window)
+        if not self._buffers.grad_levels:
+            side = max(self._buffers.side // GRAD_BLOCK, 1)
+            self._buffers.grad_levels = create_pyramid(self.window, side, GRAD_TARGETS)
+            self._buffers.clear(self.window)
         fused = m <= GRAD_LIGHTS  # the gradient pass sums c itself: no shading pass
         if not fused:
             self.shade(lights, softness, intensity=True)
-        levels = self.buffers.grad_levels
+        levels = self._buffers.grad_levels
         top = next(t for t in levels if t.side <= GRAD_READBACK_SIDE)
         levels = levels[: levels.index(top) + 1]
         texels = top.side * top.side
@@ -160,7 +172,7 @@ class GpuPasses:
 
     # -- the passes ------------------------------------------------------------------------
     def _grad_pass(self, lights, start, stop, softness, abs_eps, fused) -> None:
-        p = self.problem
+        p = self._problem
         e = p.effects
         key = (
             "grad",
@@ -172,8 +184,8 @@ class GpuPasses:
             fused,
         )
         program = self.programs.get(key).bind()
-        target = self.buffers.grad_levels[0]
-        side = self.buffers.side
+        target = self._buffers.grad_levels[0]
+        side = self._buffers.side
         block = side // target.side  # vertex texels summed per output texel, per axis
         program.SetUniformi("u_n", p.n)
         program.SetUniformi("u_side", side)
@@ -184,16 +196,16 @@ class GpuPasses:
         ]:
             program.SetUniformf(name, float(value))
         set_light_uniforms(program, lights, start, stop, sine=True, chroma=self._per_vertex)
-        inputs = dict(zip(DATA_NAMES[: self._data_count()], self.buffers.data))
+        inputs = dict(zip(DATA_NAMES[: self._data_count()], self._buffers.data))
         if not fused:
-            inputs["u_c"] = self.buffers.levels[0].texture
+            inputs["u_c"] = self._buffers.levels[0].texture
         if self.shadow is not None:
             inputs["u_shadow0"] = self._upload_shadow(start, stop, 1)[0]
         self.programs.draw(key, program, inputs, target, -(-used_rows(p.n, side) // block))
 
     def shade(self, lights: LightArrays, softness: float, intensity: bool) -> None:
         """Render the shading pass(es) into level 0: one pass per MAX_LIGHTS lights."""
-        buffers = self.buffers
+        buffers = self._buffers
         starts = list(range(0, max(lights.m, 1), MAX_LIGHTS))
         if len(starts) > 1 and not buffers.accum:
             buffers.accum = [RenderTarget.create(self.window, buffers.side, 1) for _ in range(2)]
@@ -207,7 +219,7 @@ class GpuPasses:
             base = target
 
     def _shade_pass(self, lights, start, stop, softness, intensity, base, target) -> None:
-        p = self.problem
+        p = self._problem
         key = (
             "shade",
             p.effects.specular,
@@ -224,7 +236,7 @@ class GpuPasses:
         for name, value in self._material_uniforms(ambient=True) + [("u_softness", softness)]:
             program.SetUniformf(name, float(value))
         set_light_uniforms(program, lights, start, stop, chroma=self._per_vertex)
-        inputs = dict(zip(DATA_NAMES[: self._data_count()], self.buffers.data))
+        inputs = dict(zip(DATA_NAMES[: self._data_count()], self._buffers.data))
         if base is not None:
             inputs["u_base"] = base.texture
         if self.shadow is not None:
@@ -234,9 +246,9 @@ class GpuPasses:
 
     def reduce(self, levels=None) -> None:
         """Sum 2x2 blocks level by level down to the 1x1 texel (every target of a level)."""
-        levels = self.buffers.levels if levels is None else levels
+        levels = self._buffers.levels if levels is None else levels
         key = ("reduce", len(levels[0].textures))
-        rows = used_rows(self.problem.n, levels[0].side)
+        rows = used_rows(self._problem.n, levels[0].side)
         for src, dst in zip(levels[:-1], levels[1:]):
             rows = (rows + 1) // 2
             program = self.programs.get(key).bind()
@@ -247,7 +259,7 @@ class GpuPasses:
     @property
     def _per_vertex(self) -> bool:
         """Whether the problem's surface is a per-vertex Appearance (a user's scene)."""
-        return isinstance(self.problem.material, Appearance)
+        return isinstance(self._problem.material, Appearance)
 
     def _data_count(self) -> int:
         return DATA_TEXTURES if self._per_vertex else DATA_TEXTURES - 2
@@ -256,13 +268,13 @@ class GpuPasses:
         """A uniform Material's coefficients (a per-vertex one comes in textures)."""
         if self._per_vertex:
             return []
-        m = self.problem.material
+        m = self._problem.material
         out = [("u_diffuse", m.diffuse), ("u_specular", m.specular), ("u_power", m.specular_power)]
         return ([("u_ambient", m.ambient)] if ambient else []) + out
 
     def _upload_shadow(self, start: int, stop: int, count: int) -> list:
         """The first ``count`` shadow textures, holding lights ``start:stop``."""
-        buffers = self.buffers
+        buffers = self._buffers
         while len(buffers.shadow) < SHADOW_TEXTURES:
             buffers.shadow.append(float_texture(self.window, buffers.side, 4))
         data = shadow_data(self.shadow, start, stop, buffers.side, count)

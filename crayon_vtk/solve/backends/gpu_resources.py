@@ -94,8 +94,8 @@ def download(texture, tuples: int, comps: int) -> np.ndarray:
 class RenderTarget:
     """Float textures of one size with the framebuffer that renders into all of them."""
 
-    textures: list
-    fbo: object
+    textures: list[vtkTextureObject]
+    fbo: vtkOpenGLFramebufferObject
     side: int
 
     @property

@@ -33,7 +33,7 @@ class NumpyBackend(ObjectiveBackend):
     has_gradient = True
 
     def _shade(self, lights, softness, weights=None):
-        p = self.problem
+        p = self._problem
         shadow = p.shadows.factors(lights) if p.shadows is not None and lights.m else None
         return shade(
             p.points,
@@ -52,7 +52,7 @@ class NumpyBackend(ObjectiveBackend):
 
     def data_terms(self, lights: LightArrays, softness: float = 0.0) -> np.ndarray:
         self.evaluations += 1
-        p = self.problem
+        p = self._problem
         c = self._shade(lights, softness)
         residual = np.abs(seen(c, p.targets) - p.targets)
         if p.exposure_gain is not None:
@@ -71,7 +71,7 @@ class NumpyBackend(ObjectiveBackend):
         grad : LightGradient of ``sums.sum()``
         """
         self.evaluations += 1
-        p = self.problem
+        p = self._problem
         sums = np.zeros(2)
 
         def dvalue_dc(c):
