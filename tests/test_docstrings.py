@@ -38,52 +38,6 @@ CHECKS = frozenset(code for code in numpydoc_validate.ERROR_MSGS if code not in 
     "GL08"
 }
 
-#: Modules owned by other changes of issue 31; only their objects may be PENDING.
-OTHERS = ("cli", "errors", "model.scene", "model.mesh", "session.", "solve.solver", "__init__")
-#: Issues in files owned by other changes of issue 31, being fixed in the same change:
-#: ``(object name without "crayon_vtk.", codes)``. Empty this when they land; add nothing.
-_PENDING = (
-    ("model.mesh.PreparedMesh.map_input_ids", "PR01 RT01"),
-    ("model.mesh.PreparedMesh.n_faces", "GL08"),
-    ("model.mesh.PreparedMesh.n_points", "GL08"),
-    ("model.scene.Scene", "PR01"),
-    ("model.scene.ScenePart", "PR01"),
-    ("model.scene.has_shadow_pass", "PR01 RT01"),
-    ("model.scene.is_scene_source", "PR01 RT01"),
-    ("model.scene.read_parts", "SS06 PR01 RT01"),
-    ("model.scene.read_scene", "RT03"),
-    ("session.designer.LightDesigner.add_to", "PR01 RT01"),
-    ("session.designer.LightDesigner.camera", "RT01"),
-    ("session.designer.LightDesigner.can_redo", "GL08"),
-    ("session.designer.LightDesigner.can_undo", "GL08"),
-    ("session.designer.LightDesigner.clear_strokes", "GL08"),
-    ("session.designer.LightDesigner.colors", "RT03"),
-    ("session.designer.LightDesigner.default_light", "GL08"),
-    ("session.designer.LightDesigner.dofs", "PR01 RT01"),
-    ("session.designer.LightDesigner.effects", "PR01 RT01"),
-    ("session.designer.LightDesigner.load", "PR01"),
-    ("session.designer.LightDesigner.match_image", "PR02"),
-    ("session.designer.LightDesigner.paint", "PR01 RT01"),
-    ("session.designer.LightDesigner.prepared_part", "SS06 PR01 RT01"),
-    ("session.designer.LightDesigner.redo", "RT01"),
-    ("session.designer.LightDesigner.refresh_scene", "RT01"),
-    ("session.designer.LightDesigner.rendered_lights", "RT01"),
-    ("session.designer.LightDesigner.repeat_last", "SS06 PR01 RT01"),
-    ("session.designer.LightDesigner.save", "SS06 PR01 RT01"),
-    ("session.designer.LightDesigner.set_dofs", "PR01"),
-    ("session.designer.LightDesigner.shadow_maps", "SS06 RT01"),
-    ("session.designer.LightDesigner.solve", "RT01"),
-    ("session.designer.LightDesigner.solve_options", "SS06 PR01 RT01"),
-    ("session.designer.LightDesigner.undo", "RT01"),
-    ("solve.solver.SolveOptions", "PR01"),
-    ("solve.solver.SolveOptions.from_options", "PR01"),
-    ("solve.solver.SolveResult", "PR01"),
-)
-PENDING = frozenset(
-    (f"crayon_vtk.{name}", code) for name, codes in _PENDING for code in codes.split()
-)
-
-
 def _api_modules() -> list[str]:
     """The modules docs/api.rst documents objects from (``crayon_vtk.model.scene``, ...)."""
     text = (ROOT / "docs" / "api.rst").read_text()
@@ -173,16 +127,8 @@ def test_the_api_is_collected():
 
 @pytest.mark.parametrize("qualname", OBJECTS)
 def test_docstring_passes_numpydoc(qualname):
-    issues = [(c, m) for c, m in _issues(qualname) if (qualname, c) not in PENDING]
+    issues = _issues(qualname)
     assert not issues, "\n".join(f"{qualname}: {c} {m}" for c, m in issues)
-
-
-def test_pending_issues_are_still_real_and_only_in_others_files():
-    """Every PENDING entry is a current issue (a fixed one must leave), in another's file."""
-    stale = sorted(p for p in PENDING if p[1] not in {c for c, _ in _issues(p[0])})
-    assert not stale, f"fixed, remove from PENDING: {stale}"
-    mine = sorted(n for n, _ in PENDING if not n.removeprefix("crayon_vtk.").startswith(OTHERS))
-    assert not mine, f"only other changes' files may be PENDING: {mine}"
 
 
 def test_the_validator_flags_a_bad_docstring():

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from functools import cached_property
 from pathlib import Path
 
@@ -299,13 +300,33 @@ def _orient(points, faces, table=None):
     return faces, n_comp, labels
 
 
-def _report(progress, stage, fraction):
+#: A progress callback: ``progress(stage, fraction)``, fraction in [0, 1].
+Progress = Callable[[str, float], object]
+
+
+def _report(progress: Progress | None, stage: str, fraction: float) -> None:
     if progress is not None:
         progress(stage, float(fraction))
 
 
-def _checked_progress(progress):
-    """``progress`` if it is None or callable, else an InvalidArgumentError."""
+def checked_progress(progress: object) -> Progress | None:
+    """Check a progress callback before any work starts.
+
+    Parameters
+    ----------
+    progress : callable (stage: str, fraction: float) or None
+        What the caller gave as ``progress``.
+
+    Returns
+    -------
+    callable or None
+        ``progress`` itself.
+
+    Raises
+    ------
+    InvalidArgumentError
+        When ``progress`` is neither None nor callable.
+    """
     if progress is not None and not callable(progress):
         raise InvalidArgumentError(
             f"progress must be a callable (stage: str, fraction: float), got "
@@ -352,7 +373,7 @@ class PreparedMesh:
     """
 
     def __init__(self, source, *, progress=None):
-        progress = _checked_progress(progress)
+        progress = checked_progress(progress)
         _report(progress, "reading", 0.0)
         data = _read(source)
         _report(progress, "triangulating", 0.02)
@@ -389,7 +410,7 @@ class PreparedMesh:
         >>> sorted(set(pm.part.tolist())), pm.polydata["crayon_part"].shape == (pm.n_points,)
         ([0, 1], True)
         """
-        progress = _checked_progress(progress)
+        progress = checked_progress(progress)
         _report(progress, "reading", 0.0)
         chunks = []
         for index, surface in enumerate(surfaces):
@@ -410,10 +431,10 @@ class PreparedMesh:
         faces = np.concatenate([c[1] + off for c, off in zip(chunks, offsets)])
         ids = np.concatenate([c[2] for c in chunks])
         part = np.concatenate([np.full(len(c[0]), c[4]) for c in chunks])
-        given = [c[3] for c in chunks]
+        per_part = [c[3] for c in chunks]  # each part's own normals (n_i, 3), or None
         self = cls.__new__(cls)
         self._setup(
-            points, faces, ids, int(len(ids)), part=part, given_normals=given, progress=progress
+            points, faces, ids, int(len(ids)), part=part, given_normals=per_part, progress=progress
         )
         return self
 
@@ -486,10 +507,12 @@ class PreparedMesh:
     # -- geometry -----------------------------------------------------------------------
     @property
     def n_points(self) -> int:
+        """Number of prepared vertices (rows of :attr:`points`)."""
         return len(self.points)
 
     @property
     def n_faces(self) -> int:
+        """Number of prepared triangles (rows of :attr:`faces`)."""
         return len(self.faces)
 
     @property
@@ -585,7 +608,19 @@ class PreparedMesh:
         return cKDTree(self.points - self.center)
 
     def map_input_ids(self, input_ids) -> np.ndarray:
-        """Prepared vertex ids for input point ids (``-1`` where the point was dropped/merged)."""
+        """Prepared vertex ids for input point ids.
+
+        Parameters
+        ----------
+        input_ids : (m,) int array_like
+            Point ids of the input dataset (``0 <= id < n_input_points``).
+
+        Returns
+        -------
+        (m,) int64
+            The prepared vertex id of each, ``-1`` where the point was dropped or merged
+            into another.
+        """
         lookup = np.full(self.n_input_points, -1, dtype=np.int64)
         lookup[self.input_point_ids] = np.arange(self.n_points)
         return lookup[np.asarray(input_ids, dtype=np.int64)]

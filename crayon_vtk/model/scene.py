@@ -11,6 +11,7 @@ scalar range). The user's objects are read, never changed.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import pyvista as pv
@@ -19,6 +20,9 @@ from ..errors import CrayonError, SceneWarning, warn
 from .appearance import Appearance
 from .material import Material
 from .spotlight import luminance
+
+if TYPE_CHECKING:
+    from vtkmodules.vtkRenderingCore import vtkActor, vtkLight, vtkRenderer
 
 _VTK_FLAT, _VTK_SURFACE, _VTK_PBR = 0, 2, 3  # vtkProperty's interpolation and representation
 #: Actors the plugin itself adds (overlays) carry names with this prefix.
@@ -33,9 +37,10 @@ class UnsupportedSceneError(CrayonError):
 class ScenePart:
     """One surface of the scene.
 
-    Attributes
+    Parameters
     ----------
     name : str
+        The part's name (the plotter's actor name, ``"part 0"``, ``"block/sub"``, ...).
     surface : pyvista.PolyData
         World coordinates, with point ``Normals`` when the actor is smooth-shaded.
     appearance : Appearance
@@ -49,22 +54,46 @@ class ScenePart:
     name: str
     surface: pv.PolyData
     appearance: Appearance
-    actor: object = None
+    actor: vtkActor | None = None
     smooth: bool = True
 
 
 @dataclass
 class Scene:
-    """The parts of a scene, the renderer they came from (if any) and its lights."""
+    """The parts of a scene, the renderer they came from (if any) and its lights.
 
-    parts: list
-    renderer: object = None
-    lights: list = field(default_factory=list)
-    warnings: list = field(default_factory=list)
+    Parameters
+    ----------
+    parts : list of ScenePart
+        One per visible surface actor or non-empty block, in the source's order.
+    renderer : vtkRenderer or None
+        The renderer the scene was read from (None for a list or a MultiBlock).
+    lights : list of vtkLight
+        The renderer's lights, in its order (empty without a renderer).
+    warnings : list of str
+        What the model approximates (each also issued as a :class:`SceneWarning`).
+    """
+
+    parts: list[ScenePart]
+    renderer: vtkRenderer | None = None
+    lights: list[vtkLight] = field(default_factory=list)
+    warnings: list[str] = field(default_factory=list)
 
 
 def is_scene_source(source) -> bool:
-    """Whether ``source`` is a scene (plotter, renderer, list, MultiBlock), not one mesh."""
+    """Whether ``source`` is a scene (plotter, renderer, list, MultiBlock), not one mesh.
+
+    Parameters
+    ----------
+    source : object
+        What a designer was given: a mesh, a path, a plotter, a renderer, a list, ...
+
+    Returns
+    -------
+    bool
+        True for a plotter (anything with a ``renderer``), a ``vtkRenderer``, a list or
+        tuple, or a MultiBlock; False for a single mesh or a path.
+    """
     if isinstance(source, (pv.MultiBlock, list, tuple)):
         return True
     return hasattr(source, "renderer") or _is_renderer(source)
@@ -90,6 +119,8 @@ def read_scene(source, *, material: Material | None = None) -> Scene:
     Returns
     -------
     Scene
+        Its parts in world coordinates with their appearance, the renderer and its lights,
+        and the warnings issued while reading.
 
     Raises
     ------
@@ -125,7 +156,8 @@ def read_scene(source, *, material: Material | None = None) -> Scene:
         raise UnsupportedSceneError(
             f"expected a plotter, renderer, list or MultiBlock, got {type(source).__name__}"
         )
-    parts, notes = [], []
+    parts: list[ScenePart] = []
+    notes: list[str] = []
     for name, item in items:
         part = (
             _actor_part(name, item, notes) if _is_actor(item) else _mesh_part(name, item, material)
@@ -142,7 +174,18 @@ def read_scene(source, *, material: Material | None = None) -> Scene:
 
 
 def has_shadow_pass(renderer) -> bool:
-    """Whether ``renderer`` renders VTK's shadow maps (``plotter.enable_shadows()``)."""
+    """Whether ``renderer`` renders VTK's shadow maps (``plotter.enable_shadows()``).
+
+    Parameters
+    ----------
+    renderer : vtkRenderer
+        The renderer whose render passes are searched (through camera and sequence passes).
+
+    Returns
+    -------
+    bool
+        True when a ``vtkShadowMapPass`` is among its passes.
+    """
     from vtkmodules.vtkRenderingOpenGL2 import (
         vtkCameraPass,
         vtkSequencePass,
@@ -165,8 +208,18 @@ def has_shadow_pass(renderer) -> bool:
 
 
 def read_parts(sources) -> list[tuple[str, pv.DataSet]]:
-    """(name, dataset) of each part of a scene to open: mesh paths or datasets, a
-    MultiBlock or a ``.vtm`` file (one part per non-empty block).
+    """Name and dataset of each part of a scene to open.
+
+    Parameters
+    ----------
+    sources : str | pathlib.Path | pyvista.DataSet | pyvista.MultiBlock | list
+        Mesh paths or datasets, a MultiBlock or a ``.vtm`` file (one part per non-empty
+        block), or a list of them.
+
+    Returns
+    -------
+    list of (str, pyvista.DataSet)
+        ``(name, dataset)`` per part: a file's name, ``"part i"``, or ``"name/block"``.
 
     Raises
     ------
@@ -178,7 +231,7 @@ def read_parts(sources) -> list[tuple[str, pv.DataSet]]:
     from ..errors import InvalidMeshError
 
     items = list(sources) if isinstance(sources, (list, tuple)) else [sources]
-    out = []
+    out: list[tuple[str, pv.DataSet]] = []
     for item in items:
         name = Path(item).name if isinstance(item, (str, Path)) else f"part {len(out)}"
         if isinstance(item, (str, Path)):
@@ -208,7 +261,8 @@ def _renderer_actors(renderer) -> list:
     names = {}
     if hasattr(renderer, "actors"):
         names = {id(a): k for k, a in renderer.actors.items()}
-    items, volumes = [], 0
+    items: list[tuple[str, Any]] = []  # (name, vtkActor)
+    volumes = 0
     props = renderer.GetViewProps()
     props.InitTraversal()
     for _ in range(props.GetNumberOfItems()):
@@ -348,7 +402,8 @@ def _mapped_colors(mapper, surf, name, notes) -> np.ndarray | None:
         mapper.GetArrayAccessMode(),
         mapper.GetArrayId(),
         mapper.GetArrayName(),
-        cell_flag,
+        # VTK's stub types this out-argument as int; the wrapper takes a reference to fill
+        cell_flag,  # type: ignore[arg-type]
     )
     if scalars is None:
         return None

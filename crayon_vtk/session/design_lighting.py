@@ -4,6 +4,7 @@
 from __future__ import annotations
 
 from dataclasses import replace
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -13,6 +14,11 @@ from ..model.material import Material
 from ..model.shading import Effects, LightArrays, shade, shade_rgb
 from ..model.spotlight import Spotlight
 from .design_shadows import check_setting, shadow_factors
+
+if TYPE_CHECKING:
+    from ..model.shadow_map import ShadowMaps
+    from .design_scene import DesignScene
+    from .design_shadows import DesignShadows
 
 
 def coerce_lights(lights) -> list[Spotlight]:
@@ -27,7 +33,7 @@ def coerce_lights(lights) -> list[Spotlight]:
         raise InvalidLightError(
             f"lights must be a list of Spotlight or vtkLight, got {type(lights).__name__}"
         ) from None
-    out = []
+    out: list[Spotlight] = []
     for item in items:
         if isinstance(item, Spotlight):
             out.append(item)
@@ -48,6 +54,12 @@ class DesignLighting:
     ``_shadowing`` (:class:`~crayon_vtk.session.design_shadows.DesignShadows`).
     """
 
+    # The designer's state these calls use (set by LightDesigner.__init__).
+    _lights: list[Spotlight]
+    material: Material
+    _view: DesignScene
+    _shadowing: DesignShadows
+
     @property
     def shadows(self) -> bool:
         """Whether the model includes VTK's shadows (see the ``shadows`` parameter)."""
@@ -58,10 +70,16 @@ class DesignLighting:
         check_setting(value)
         self._shadowing.setting = value
 
-    def shadow_maps(self):
-        """The :class:`~crayon_vtk.model.shadow_map.ShadowMaps` of this surface (built once; for a
-        plotter's scene, fitted to its props as VTK's baker is)."""
-        return self._shadowing.maps_for(self.mesh, self._view.renderer)
+    def shadow_maps(self) -> ShadowMaps:
+        """The shadow maps of this surface, built on first use.
+
+        Returns
+        -------
+        crayon_vtk.model.shadow_map.ShadowMaps
+            One map per light, baked as VTK does; for a plotter's scene, fitted to its props
+            as VTK's baker is. Built once and reused until the scene changes.
+        """
+        return self._shadowing.maps_for(self._view.prepared.polydata, self._view.renderer)
 
     def _shadows_of(self, rig, camera):
         """Shadow factors (n, k) of the fixed lights and (n, m) of ``rig``, or (None, None)
@@ -69,11 +87,24 @@ class DesignLighting:
         if not self.shadows:
             return None, None
         fixed = self._view.placed_fixed(camera)
-        return shadow_factors(self.shadow_maps(), fixed, rig, self.prepared.points)
+        return shadow_factors(self.shadow_maps(), fixed, rig, self._view.prepared.points)
 
     def effects(self, lights=None) -> Effects:
-        """The lighting terms the scene calls for (see :class:`Effects`)."""
-        surface = self.material if self.appearance is None else self.appearance
+        """The lighting terms the scene calls for.
+
+        Parameters
+        ----------
+        lights : list of Spotlight or vtkLight, optional
+            The rig to judge (defaults to :attr:`lights`).
+
+        Returns
+        -------
+        Effects
+            Which terms the model simulates for that rig on this surface (cone, specular,
+            emission, shadows, ...).
+        """
+        appearance = self._view.appearance
+        surface = self.material if appearance is None else appearance
         rig = self._lights if lights is None else coerce_lights(lights)
         effects = Effects.for_scene(rig, surface)
         return replace(effects, shadows=True) if self.shadows and rig else effects
@@ -110,6 +141,7 @@ class DesignLighting:
         Returns
         -------
         (n_points, 3) float
+            Red, green and blue in [0, 1] of every prepared vertex.
 
         Examples
         --------
@@ -132,17 +164,17 @@ class DesignLighting:
 
     def _model(self, lights, camera, *, rgb: bool, inputs=None) -> np.ndarray:
         rig = self._lights if lights is None else coerce_lights(lights)
-        pm = self.prepared
+        pm, frame = self._view.prepared, self._view.frame
         surface, rig_shadow = self._model_inputs(rig, camera) if inputs is None else inputs
         if rgb and isinstance(surface, Material):
             surface = Appearance.uniform(surface, pm.n_points)
         model = shade_rgb if rgb else shade
         return model(
-            self.frame.to_local(pm.points),
+            frame.to_local(pm.points),
             pm.normals,
-            LightArrays.from_spotlights(rig, self.frame),
+            LightArrays.from_spotlights(rig, frame),
             surface,
-            eye=self.frame.to_local(self._view.eye_for(camera)),
+            eye=frame.to_local(self._view.eye_for(camera)),
             effects=self.effects(rig),
             shadow=rig_shadow,
         )

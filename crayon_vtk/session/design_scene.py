@@ -5,15 +5,24 @@ from __future__ import annotations
 
 import logging
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
+import pyvista as pv
 
 from ..errors import InvalidArgumentError
 from ..model.appearance import Appearance
-from ..model.mesh import PreparedMesh
+from ..model.mesh import PreparedMesh, Progress, checked_progress
 from ..model.render import mesh_actor, set_scene_lights
-from ..model.scene import OVERLAY_PREFIX, is_scene_source, read_scene
+from ..model.scene import OVERLAY_PREFIX, Scene, ScenePart, is_scene_source, read_scene
+from ..model.scene_lights import FixedLight
 from ..model.shading import Effects, Frame, LightArrays, shade_rgb
+from ..model.spotlight import Spotlight
+
+if TYPE_CHECKING:
+    from vtkmodules.vtkRenderingCore import vtkCamera
+
+    from ..model.material import Material
 
 log = logging.getLogger(__name__)
 
@@ -42,6 +51,9 @@ class DesignScene:
         visible surface actors are read with their colours and lights.
     material : Material
         The coefficients of parts that carry no material of their own.
+    progress : callable (stage: str, fraction: float), optional
+        Reports the mesh preparation (:class:`~crayon_vtk.model.mesh.PreparedMesh`), also
+        when :meth:`refresh` prepares the scene again.
 
     Attributes
     ----------
@@ -61,15 +73,19 @@ class DesignScene:
         A copy of the last stroke's camera (for a scene or fixed lights).
     """
 
-    def __init__(self, mesh, material):
-        self.scene = None
+    def __init__(self, mesh, material: Material, progress: Progress | None = None):
+        self.scene: Scene | None = None
         self.appearance: Appearance | None = None
-        self.fixed_lights: list = []
-        self.stroke_camera = None
+        self.fixed_lights: list[FixedLight] = []
+        self.stroke_camera: vtkCamera | None = None
+        self.progress = checked_progress(progress)
+        self.prepared: PreparedMesh
         if is_scene_source(mesh) and not isinstance(mesh, PreparedMesh):
             self.read(mesh, material)
+        elif isinstance(mesh, PreparedMesh):
+            self.prepared = mesh
         else:
-            self.prepared = mesh if isinstance(mesh, PreparedMesh) else PreparedMesh(mesh)
+            self.prepared = PreparedMesh(mesh, progress=self.progress)
             if isinstance(mesh, (str, Path)):
                 log.info(
                     "read mesh %s: %d vertices, %d triangles",
@@ -90,7 +106,7 @@ class DesignScene:
         """Read the scene's parts, their surface and their per-vertex appearance."""
         self.scene = read_scene(source, material=material)
         parts = self.scene.parts
-        self.prepared = PreparedMesh.from_parts([p.surface for p in parts])
+        self.prepared = PreparedMesh.from_parts([p.surface for p in parts], progress=self.progress)
         pm = self.prepared
         self.appearance = Appearance.concatenate(
             part.appearance.take(pm.input_point_ids[pm.part == k]) for k, part in enumerate(parts)
@@ -106,12 +122,13 @@ class DesignScene:
         UnsupportedSceneError
             When the scene can no longer be modelled; nothing changes then.
         """
-        if self.renderer is None:
+        renderer = self.renderer
+        if renderer is None:
             raise InvalidArgumentError("only a designer made from a plotter reads its scene again")
         old_points = self.prepared.points
         scene, prepared, appearance = self.scene, self.prepared, self.appearance
         try:
-            self.read(self.scene.renderer, material)
+            self.read(renderer, material)
         except Exception:
             self.scene, self.prepared, self.appearance = scene, prepared, appearance
             raise
@@ -127,7 +144,7 @@ class DesignScene:
         """Name of each part (``mesh["crayon_part"]`` indexes this list)."""
         return [p.name for p in self.scene.parts] if self.scene is not None else ["mesh"]
 
-    def camera(self):
+    def camera(self) -> vtkCamera | None:
         """The camera the model is evaluated for: the last stroke's, else the scene's."""
         if self.stroke_camera is not None:
             return self.stroke_camera
@@ -203,7 +220,7 @@ class DesignScene:
         )
         return surface.with_emission(rgb - unlit.ambient)
 
-    def show(self, plotter, material, lights, owner: int):
+    def show(self, plotter, material: Material, lights, owner: int) -> pv.Actor | None:
         """Add the design to ``plotter`` (see :meth:`LightDesigner.add_to`).
 
         ``lights`` are the designed spotlights; ``owner`` names the design's own mesh actor.
@@ -218,21 +235,25 @@ class DesignScene:
         renderer = getattr(plotter, "renderer", plotter)
         if renderer is not self.scene.renderer:
             for part in self.scene.parts:
-                actor = part.actor
-                if actor is None:
-                    actor = mesh_actor(self.prepared_part(part), material)
-                plotter.add_actor(actor, reset_camera=False)
+                shown = part.actor
+                if shown is None:
+                    shown = mesh_actor(self.prepared_part(part), material)
+                plotter.add_actor(shown, reset_camera=False)
         set_scene_lights(plotter, self.rendered(lights))
         return None
 
-    def rendered(self, lights) -> list:
+    def rendered(self, lights) -> list[FixedLight | Spotlight]:
         """What a plotter shows: the fixed lights, then the designed ``lights``."""
         return list(self.fixed_lights) + list(lights)
 
-    def prepared_part(self, part) -> object:
+    def prepared_part(self, part: ScenePart) -> pv.PolyData:
         """The prepared vertices of one scene part as ``pv.PolyData`` (for parts that are
         plain meshes: shown with their normals)."""
+        assert self.scene is not None, "a single mesh has no scene parts"
         index = self.scene.parts.index(part)
+        rows = np.flatnonzero(self.prepared.part == index)
+        # pyvista hints NDArray[int], which no numpy integer dtype matches
         return self.prepared.polydata.extract_points(
-            np.flatnonzero(self.prepared.part == index), adjacent_cells=False
+            rows,  # type: ignore[arg-type]
+            adjacent_cells=False,
         ).extract_surface(algorithm="dataset_surface")

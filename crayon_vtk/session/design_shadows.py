@@ -65,7 +65,14 @@ class DesignShadows:
         ``points`` (p, 3), with the ``fixed`` world ``vtkLight``s."""
         from ..model.shadow_map import ShadowTerm
 
-        return ShadowTerm(maps, points, frame, scene_lights=fixed, **self.tolerances)
+        return ShadowTerm(
+            maps,
+            points,
+            frame,
+            scene_lights=fixed,
+            position_tolerance=self.tolerances["position_tolerance"],
+            angle_tolerance_deg=self.tolerances["angle_tolerance_deg"],
+        )
 
 
 def shadow_factors(maps, fixed, rig, points):

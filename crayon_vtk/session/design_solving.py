@@ -7,24 +7,49 @@ import copy
 import logging
 import time
 from dataclasses import replace
+from typing import TYPE_CHECKING
 
 import numpy as np
 from threadpoolctl import threadpool_limits
 
 from ..errors import SolveError, SolveWarning, warn
-from ..solve.problem import build_problem
+from ..model.shading import Effects
+from ..solve.problem import SolveProblem, build_problem
 from ..solve.solver import SolveOptions, SolveResult
+from .design_lighting import DesignLighting
+
+if TYPE_CHECKING:
+    from ..model.strokes import Stroke
+    from .history import DesignHistory
+    from .match import MatchResult
+    from .solve_runner import SolveRunner
 
 log = logging.getLogger(__name__)
 
 
-class DesignSolving:
+class DesignSolving(DesignLighting):
     """The solve calls of :class:`~crayon_vtk.session.designer.LightDesigner`, mixed into it.
 
     They read and, for an accepted solve, set the designer's rig (``_lights``, ``_dofs``),
     ``pending_strokes`` and ``_past_hits``, and use its parts ``_view``, ``_shadowing``,
-    ``_record`` and ``_runner`` (:mod:`crayon_vtk.session.solve_runner`).
+    ``_record`` and ``_runner`` (:mod:`crayon_vtk.session.solve_runner`); the model they
+    solve for is :class:`~crayon_vtk.session.design_lighting.DesignLighting`'s.
     """
+
+    # The designer's state these calls use (set by LightDesigner.__init__).
+    _dofs: list[dict[str, bool]]
+    _record: DesignHistory
+    _runner: SolveRunner
+    pending_strokes: list[Stroke]
+    _past_hits: np.ndarray
+    seed: int
+    spots: str
+    last_result: SolveResult | None
+
+    if TYPE_CHECKING:
+
+        def _push_state(self, strokes: tuple[Stroke, ...]) -> None:
+            """Record the rig after an input (:class:`LightDesigner`'s)."""
 
     def solve(self, progress=None, **options) -> SolveResult:
         """Turn the pending strokes into lights.
@@ -38,8 +63,16 @@ class DesignSolving:
         Parameters
         ----------
         progress : callable (stage: str, fraction: float), optional
+            Reports the solve's stages (and once per optimiser iteration); an exception it
+            raises stops the solve, which leaves the designer as it was.
         **options
             Fields of :class:`SolveOptions` (``method="fast" | "paper"``, ``threshold``, ...).
+
+        Returns
+        -------
+        SolveResult
+            The lights, f before and after, the stages, the warnings, and ``accepted``:
+            whether :attr:`lights` now hold the result.
 
         Raises
         ------
@@ -90,8 +123,18 @@ class DesignSolving:
         return result
 
     def solve_options(self, **options) -> SolveOptions:
-        """The :class:`SolveOptions` a :meth:`solve` with ``options`` runs with (the
-        designer's ``spots`` unless given); changes nothing.
+        """Check solve options without solving.
+
+        Parameters
+        ----------
+        **options
+            Fields of :class:`SolveOptions`, as :meth:`solve` takes them.
+
+        Returns
+        -------
+        SolveOptions
+            What a :meth:`solve` with ``options`` runs with (the designer's ``spots`` unless
+            given); nothing in the designer changes.
 
         Raises
         ------
@@ -101,13 +144,13 @@ class DesignSolving:
         """
         return SolveOptions.from_options({"spots": self.spots, **options})
 
-    def _solve(self, strokes, opts: SolveOptions, progress) -> SolveResult:
+    def _solve(self, strokes: list[Stroke], opts: SolveOptions, progress) -> SolveResult:
         t0 = time.perf_counter()
         problem, effects = self._problem(strokes, opts)
         result, out = self._runner.run(
             self._lights,
             self._dofs,
-            frame=self.frame,
+            frame=self._view.frame,
             problem=problem,
             effects=effects,
             options=opts,
@@ -123,7 +166,7 @@ class DesignSolving:
         result.seconds = time.perf_counter() - t0
         return result
 
-    def _problem(self, strokes, opts: SolveOptions):
+    def _problem(self, strokes: list[Stroke], opts: SolveOptions) -> tuple[SolveProblem, Effects]:
         """The :class:`~crayon_vtk.solve.problem.SolveProblem` of a solve of ``strokes`` from
         the current rig, and the lighting terms it simulates (:class:`Effects`)."""
         # New lights are spotlights: the cone test is simulated as soon as one may be added.
@@ -131,9 +174,10 @@ class DesignSolving:
         if opts.max_new_lights > 0 and not effects.cone:
             effects = replace(effects, cone=True)
         inputs = self._model_inputs(self._lights, None)  # the maps are baked once here
+        prepared, frame = self._view.prepared, self._view.frame
         problem = build_problem(
-            self.prepared,
-            self.frame,
+            prepared,
+            frame,
             strokes=strokes,
             current=self._model(None, None, rgb=False, inputs=inputs),
             material=inputs[0],
@@ -147,15 +191,15 @@ class DesignSolving:
             ids = np.concatenate([problem.hit_ids, problem.other_ids])
             problem.backend_problem.shadows = self._shadowing.term(
                 self.shadow_maps(),
-                self.prepared.points[ids],
-                self.frame,
+                prepared.points[ids],
+                frame,
                 self._view.placed_fixed(None),
             )
         return problem, effects
 
     def match_image(
         self, picture, *, camera, window_size, rounds=None, progress=None, **solve_options
-    ):
+    ) -> MatchResult:
         """Derive lights from a picture of this mesh (the paper's Figure 5, made automatic).
 
         Each round compares the model with ``picture`` at the vertices ``camera`` sees, paints
@@ -163,6 +207,9 @@ class DesignSolving:
         gain and gamma; its background is never compared), and solves. Rounds go on while
         the error to the picture falls. Each round is an ordinary input: :meth:`undo` goes
         back one round.
+
+        Pending strokes are set aside during the match and pending again afterwards,
+        whatever its outcome (as :meth:`repeat_last` keeps them).
 
         Parameters
         ----------
@@ -180,9 +227,6 @@ class DesignSolving:
             :class:`SolveOptions` fields for every round (default: two new lights in the
             first round, one later, ``max_lights=4``); ``tone="none"`` takes the picture as
             this renderer's. Checked before anything changes (:meth:`solve_options`).
-
-        Pending strokes are set aside during the match and pending again afterwards,
-        whatever its outcome (as :meth:`repeat_last` keeps them).
 
         Returns
         -------
@@ -210,8 +254,28 @@ class DesignSolving:
         )
 
     def repeat_last(self, progress=None, **options) -> SolveResult:
-        """Apply the last solved input again from the current lights (paper 5.3), e.g. when
-        the result looks right in kind but not in amount."""
+        """Apply the last solved input again from the current lights (paper 5.3).
+
+        For a result that looks right in kind but not in amount. The user's own pending
+        strokes stay pending, whatever the outcome.
+
+        Parameters
+        ----------
+        progress : callable (stage: str, fraction: float), optional
+            As for :meth:`solve`.
+        **options
+            Fields of :class:`SolveOptions`, as :meth:`solve` takes them.
+
+        Returns
+        -------
+        SolveResult
+            The solve of the repeated strokes (see :meth:`solve`).
+
+        Raises
+        ------
+        SolveError
+            When no input has been solved yet (or :meth:`undo` went back before all).
+        """
         last = self._record.last_input()
         if not last:
             raise SolveError("no earlier input to repeat")

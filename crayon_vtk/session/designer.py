@@ -5,23 +5,31 @@ calls are mixed in from their own modules; the numerics live in model/ and solve
 from __future__ import annotations
 
 import logging
+from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
+import pyvista as pv
 
 from ..errors import InvalidArgumentError
 from ..exchange.light_file import load_fixed_lights, load_lights, save_lights
 from ..model.material import Material
-from ..model.scene_lights import split_lights
+from ..model.mesh import Progress, checked_progress
+from ..model.scene import ScenePart
+from ..model.scene_lights import FixedLight, split_lights
 from ..model.spotlight import SPOT_STYLES, Spotlight, default_spotlight
-from ..model.strokes import stroke_from_ids, stroke_from_screen
+from ..model.strokes import Stroke
 from ..solve.objective import DOF_KINDS
-from ..solve.solver import SolveResult
-from .design_lighting import DesignLighting, coerce_lights
+from .design_inputs import DesignInputs
+from .design_lighting import coerce_lights
 from .design_scene import DesignScene
 from .design_shadows import DesignShadows
 from .design_solving import DesignSolving
 from .history import DesignHistory, DesignState
 from .solve_runner import SolveRunner
+
+if TYPE_CHECKING:
+    from vtkmodules.vtkRenderingCore import vtkCamera
 
 log = logging.getLogger(__name__)
 
@@ -36,7 +44,7 @@ def _delegate(part: str, name: str, doc: str) -> property:
     )
 
 
-class LightDesigner(DesignLighting, DesignSolving):
+class LightDesigner(DesignInputs, DesignSolving):
     """Sketch-guided design of positional spotlights for a mesh or a whole scene.
 
     Parameters
@@ -70,6 +78,10 @@ class LightDesigner(DesignLighting, DesignSolving):
         moves the lights, and new lights placed with ray-cast visibility so that dark
         strokes can be met by shadowing. ``None`` (the default) follows the scene: on when
         the plotter it was made from renders shadows, else off (no maps, no rays: no cost).
+    progress : callable (stage: str, fraction: float), optional
+        Reports the mesh preparation (the stages of :class:`PreparedMesh`, ``"reading"`` at
+        0.0 first and ``"done"`` at 1.0 last; for a scene, also when :meth:`refresh_scene`
+        prepares it again). An exception it raises stops the preparation and propagates.
 
     Examples
     --------
@@ -115,7 +127,9 @@ class LightDesigner(DesignLighting, DesignSolving):
         backend: str = "auto",
         spots: str = "soft",
         shadows: bool | None = None,
+        progress: Progress | None = None,
     ):
+        progress = checked_progress(progress)
         self._runner = SolveRunner(backend)
         if spots not in SPOT_STYLES:
             raise InvalidArgumentError(f"spots must be one of {SPOT_STYLES}, got {spots!r}")
@@ -124,7 +138,7 @@ class LightDesigner(DesignLighting, DesignSolving):
         if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)):
             raise InvalidArgumentError(f"seed must be an integer, got {seed!r}")
         self.material = Material.coerce(material)
-        self._view = DesignScene(mesh, self.material)
+        self._view = DesignScene(mesh, self.material, progress)
         self.seed = int(seed)
         start = coerce_lights(lights)
         if lights is None and self._view.renderer is not None:
@@ -132,19 +146,24 @@ class LightDesigner(DesignLighting, DesignSolving):
             lights = start if (start or self.fixed_lights) else None
         self._lights = start if lights is not None else [self.default_light()]
         self._dofs = [{k: True for k in DOF_KINDS} for _ in self._lights]
-        self.pending_strokes: list = []
+        self.pending_strokes: list[Stroke] = []
         self._past_hits = np.zeros(0, int)  # vertices earlier inputs painted: their result is kept
         self._record = DesignHistory(
             DesignState(tuple(self._lights), tuple(dict(d) for d in self._dofs))
         )
-        self.last_result: SolveResult | None = None
+        self.last_result = None
 
     def refresh_scene(self) -> bool:
         """Read the scene's actors again after the user changed them (colours, visibility).
 
-        The lights and their history stay. Returns whether the surface kept its vertices;
-        when it did not (an actor shown or hidden), pending strokes and what earlier inputs
-        painted refer to vertices that are gone, so they are dropped.
+        The lights and their history stay. When the surface lost or gained vertices (an
+        actor shown or hidden), pending strokes and what earlier inputs painted refer to
+        vertices that are gone, so they are dropped.
+
+        Returns
+        -------
+        bool
+            Whether the surface kept its vertices (same count, same coordinates).
 
         Raises
         ------
@@ -167,12 +186,26 @@ class LightDesigner(DesignLighting, DesignSolving):
         """Name of each part (``mesh["crayon_part"]`` indexes this list)."""
         return self._view.part_names
 
-    def camera(self):
-        """The camera the model is evaluated for: the last stroke's, else the scene's."""
+    def camera(self) -> vtkCamera | None:
+        """The camera the model is evaluated for.
+
+        Returns
+        -------
+        vtkCamera or None
+            A copy of the last stroke's camera, else the scene's active camera; None for a
+            single mesh that has not been stroked through a camera.
+        """
         return self._view.camera()
 
-    def rendered_lights(self) -> list:
-        """What the plotter shows: the fixed lights, then the designed spotlights."""
+    def rendered_lights(self) -> list[FixedLight | Spotlight]:
+        """What the plotter shows.
+
+        Returns
+        -------
+        list of FixedLight and Spotlight
+            The fixed lights, then the designed spotlights (what :meth:`add_to` puts in a
+            plotter).
+        """
         return self._view.rendered(self._lights)
 
     # -- state ---------------------------------------------------------------------------
@@ -192,128 +225,77 @@ class LightDesigner(DesignLighting, DesignSolving):
         self._dofs = [{k: True for k in DOF_KINDS} for _ in self._lights]
         self._push_state(())
 
-    # -- degrees of freedom (paper 5.3) ---------------------------------------------------
-    def dofs(self, light_index: int) -> dict:
-        """Which DOFs of a light the solver may change: ``{"position": True, ...}``."""
-        return dict(self._dofs[self._check_index(light_index)])
-
-    def set_dofs(self, light_index: int, **enabled) -> None:
-        """Enable or disable DOFs of one light, e.g. ``set_dofs(0, position=False)``."""
-        i = self._check_index(light_index)
-        unknown = set(enabled) - set(DOF_KINDS)
-        if unknown:
-            raise InvalidArgumentError(f"unknown DOFs {sorted(unknown)}; choose from {DOF_KINDS}")
-        for k, v in enabled.items():
-            if not isinstance(v, (bool, np.bool_)):
-                raise InvalidArgumentError(f"DOF switch {k} must be True or False, got {v!r}")
-            self._dofs[i][k] = bool(v)
-
-    def _check_index(self, i) -> int:
-        if (
-            isinstance(i, bool)
-            or not isinstance(i, (int, np.integer))
-            or not 0 <= i < len(self._lights)
-        ):
-            raise InvalidArgumentError(
-                f"light index must be in [0, {len(self._lights)}), got {i!r}"
-            )
-        return int(i)
-
-    # -- strokes (paper 3) -----------------------------------------------------------------
-    def paint(self, point_ids, pen: str = "bright", strength: float = 1.0) -> np.ndarray:
-        """Mark prepared-mesh vertices to become brighter or darker; returns the ids.
-
-        Examples
-        --------
-        >>> import pyvista as pv, crayon_vtk as cv
-        >>> d = cv.LightDesigner(pv.Sphere())
-        >>> d.paint([0, 1, 2], pen="dark").tolist()
-        [0, 1, 2]
-        """
-        stroke = stroke_from_ids(point_ids, pen, strength, self.prepared.n_points)
-        self.pending_strokes.append(stroke)
-        return stroke.ids
-
-    def stroke(
-        self, xy, *, camera, window_size, pen: str = "bright", radius_px: float = 10.0
-    ) -> np.ndarray:
-        """Paint along a screen polyline (display pixels, VTK y-up) seen through ``camera``.
-
-        Parameters
-        ----------
-        xy : (k, 2) float
-            The polyline in display pixels, VTK's y-up convention (``y = h - 1 - y_qt``).
-        camera : pv.Camera | vtkCamera | pv.Plotter
-            The camera the stroke was drawn through (a plotter's active camera).
-        window_size : (int, int)
-            Width and height of the view in pixels.
-        pen : {"bright", "dark"}, default: "bright"
-        radius_px : float, default: 10.0
-            Brush radius in pixels; vertices within it get weight ``1 - (d/r)^2``.
+    def default_light(self) -> Spotlight:
+        """The light a design starts with when it is given none.
 
         Returns
         -------
-        (h,) int
-            The hit vertex ids.
-
-        Raises
-        ------
-        InvalidStrokeError
-            When the stroke misses the model entirely (partial misses are fine), or for a
-            malformed polyline, window size or radius.
-
-        Examples
-        --------
-        >>> import pyvista as pv, crayon_vtk as cv
-        >>> d = cv.LightDesigner(pv.Sphere())
-        >>> p = pv.Plotter(off_screen=True, window_size=(200, 200))
-        >>> _ = d.add_to(p)
-        >>> ids = d.stroke([[90, 100], [110, 100]], camera=p.camera, window_size=(200, 200))
-        >>> len(ids) > 0
-        True
-        >>> p.close()
+        Spotlight
+            On the sphere of lights, aimed at the centre, wide enough to light the whole
+            model, in the designer's ``spots`` style.
         """
-        if hasattr(camera, "camera") and hasattr(camera.camera, "GetPosition"):
-            camera = camera.camera
-        stroke = stroke_from_screen(
-            self.prepared, xy, camera=camera, window_size=window_size, pen=pen, radius_px=radius_px
-        )
-        self.pending_strokes.append(stroke)
-        self._view.remember_camera(camera)
-        return stroke.ids
-
-    def clear_strokes(self) -> None:
-        self.pending_strokes = []
-
-    def default_light(self) -> Spotlight:
         return default_spotlight(
             self.prepared.center, self.prepared.sphere_radius, spots=self.spots
         )
 
     # -- output --------------------------------------------------------------------------
-    def add_to(self, plotter):
+    def add_to(self, plotter) -> pv.Actor | None:
         """Show the design in ``plotter``: the model and the lights.
 
         For a mesh: adds the prepared mesh with this material and replaces the plotter's
         own lights (pyvista's light kit) by the designed ones, so the picture shows exactly
-        what :meth:`intensities` models; returns the mesh actor. For a scene read from this
-        plotter: only the lights change (the fixed lights, then the designed ones); the
-        user's actors stay as they are; returns None. A scene shown in another plotter
-        gets the user's actors added there (the same objects).
+        what :meth:`intensities` models. For a scene read from this plotter: only the
+        lights change (the fixed lights, then the designed ones); the user's actors stay as
+        they are. A scene shown in another plotter gets the user's actors added there (the
+        same objects). With :attr:`shadows` on, the plotter's shadows are enabled.
+
+        Parameters
+        ----------
+        plotter : pyvista.Plotter
+            Where to show the design.
+
+        Returns
+        -------
+        pyvista.Actor or None
+            The mesh actor for a single mesh, else None.
         """
         if self.shadows:
             plotter.enable_shadows()
         return self._view.show(plotter, self.material, self._lights, owner=id(self))
 
-    def prepared_part(self, part) -> object:
-        """The prepared vertices of one scene part as ``pv.PolyData`` (for parts that are
-        plain meshes: shown with their normals)."""
+    def prepared_part(self, part: ScenePart) -> pv.PolyData:
+        """The prepared vertices of one scene part.
+
+        Parameters
+        ----------
+        part : crayon_vtk.model.scene.ScenePart
+            One of ``scene.parts``.
+
+        Returns
+        -------
+        pyvista.PolyData
+            The part's vertices of :attr:`mesh` and their triangles, with the prepared
+            ``Normals`` (how a part that is a plain mesh is shown).
+        """
         return self._view.prepared_part(part)
 
-    def save(self, path):
-        """Write the lights (and material) to a JSON file that :func:`load_lights` reads;
-        a scene's fixed lights go with them
-        (:func:`crayon_vtk.exchange.light_file.load_fixed_lights`)."""
+    def save(self, path) -> Path:
+        """Write the lights and the material to a JSON file.
+
+        :func:`~crayon_vtk.exchange.light_file.load_lights` and :meth:`load` read it; a
+        scene's fixed lights go with them
+        (:func:`crayon_vtk.exchange.light_file.load_fixed_lights`).
+
+        Parameters
+        ----------
+        path : str or pathlib.Path
+            The file to write (replaced atomically).
+
+        Returns
+        -------
+        pathlib.Path
+            The file written.
+        """
         out = save_lights(path, self._lights, self.material, fixed_lights=self.fixed_lights)
         log.info("wrote %d light(s) to %s", len(self._lights), out)
         return out
@@ -326,6 +308,11 @@ class LightDesigner(DesignLighting, DesignSolving):
         the camera put them by a solve): they replace :attr:`fixed_lights`, so the rig looks
         as it did when it was saved. A file without them leaves the fixed lights as they are.
         The file is read and checked whole before anything changes.
+
+        Parameters
+        ----------
+        path : str or pathlib.Path
+            A file :meth:`save` (or :func:`~crayon_vtk.exchange.light_file.save_lights`) wrote.
 
         Raises
         ------
@@ -373,18 +360,32 @@ class LightDesigner(DesignLighting, DesignSolving):
 
     @property
     def can_undo(self) -> bool:
+        """Whether :meth:`undo` has an earlier rig to go back to."""
         return self._record.can_undo
 
     @property
     def can_redo(self) -> bool:
+        """Whether :meth:`redo` has an undone rig to re-apply."""
         return self._record.can_redo
 
     def undo(self) -> bool:
-        """Go back to the lights before the last solve; returns False when there is none."""
+        """Go back to the lights before the last solve (or assignment of :attr:`lights`).
+
+        Returns
+        -------
+        bool
+            False when there is nothing to undo (nothing changes then).
+        """
         return self._restore(self._record.undo())
 
     def redo(self) -> bool:
-        """Re-apply a solve undone by :meth:`undo`; returns False when there is none."""
+        """Re-apply a solve undone by :meth:`undo`.
+
+        Returns
+        -------
+        bool
+            False when there is nothing to redo (nothing changes then).
+        """
         return self._restore(self._record.redo())
 
     def close(self) -> None:

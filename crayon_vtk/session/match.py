@@ -721,9 +721,11 @@ def render_view(designer, camera, window_size, *, lights=None, background=None) 
 
     from ..model.render import set_scene_lights
 
-    p = pv.Plotter(off_screen=True, window_size=tuple(int(v) for v in window_size))
+    p = pv.Plotter(off_screen=True, window_size=[int(v) for v in window_size])
     try:
-        p.ren_win.SetMultiSamples(0)
+        ren_win = p.ren_win
+        assert ren_win is not None, "a new plotter has its render window"
+        ren_win.SetMultiSamples(0)
         if background is not None:
             p.set_background(background)
         designer.add_to(p)

@@ -6,6 +6,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..errors import InvalidArgumentError
+from ..solve.backends.base import ObjectiveBackend
 from ..solve.solver import SolveOptions, SolveResult, staged_solve
 
 BACKENDS = ("auto", "numpy", "gpu")
@@ -33,10 +34,10 @@ class SolveRunner:
         if backend not in BACKENDS:
             raise InvalidArgumentError(f"backend must be one of {BACKENDS}, got {backend!r}")
         self.backend = backend
-        self.backend_obj = None
+        self.backend_obj: ObjectiveBackend | None = None
         self.backend_size = 0
 
-    def backend_for(self, n_vertices: int):
+    def backend_for(self, n_vertices: int) -> ObjectiveBackend:
         """The backend for a problem of ``n_vertices`` vertices (made on first use)."""
         # "auto" decides again when the problem outgrows the numpy choice made for a smaller one
         grown = (

@@ -6,12 +6,19 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from ..errors import InvalidOptionError, SolveError
 from ..model.spotlight import SPOT_STYLES
 from .objective import DOF_KINDS, PAPER_WEIGHTS, Objective, RigParameters
+
+if TYPE_CHECKING:
+    from ..model.shading import Effects, Frame
+    from ..model.spotlight import Spotlight
+    from .backends.base import ObjectiveBackend
+    from .problem import SolveProblem
 
 METHODS = ("fast", "paper")
 
@@ -29,7 +36,7 @@ class SolveOptions:
     scoring's ``(max_hits + n_other) * n_bins`` cells at most 2.5e7 (64 bytes each at its
     peak: 1.6 GB).
 
-    Attributes
+    Parameters
     ----------
     method : {"fast", "paper"}, default: "fast"
         ``"paper"``: conjugate gradients with central differences and the paper's one-sided
@@ -128,14 +135,14 @@ class SolveOptions:
     max_iter: int = 120
     tol: float = 1e-9
     cg_gtol: float = 1e-5
-    softness_schedule: tuple = (0.03, 0.0)
+    softness_schedule: tuple[float, ...] = (0.03, 0.0)
     abs_eps: float = 1e-3
     fd_step: float = 1e-3
     falloff: float = 0.05
     max_lights: int | None = None
     prune_intensity: float = 0.01
     exposure_gain: float = 20.0
-    stage1_dofs: tuple = DOF_KINDS
+    stage1_dofs: tuple[str, ...] = DOF_KINDS
     min_gain: float = 5e-4
     max_deletions_in_a_row: int = 2
 
@@ -145,6 +152,16 @@ class SolveOptions:
     @classmethod
     def from_options(cls, options: dict) -> SolveOptions:
         """SolveOptions from a dict of option names, refusing unknown names by name.
+
+        Parameters
+        ----------
+        options : dict of str to object
+            Field names and values (what ``LightDesigner.solve(**options)`` was given).
+
+        Returns
+        -------
+        SolveOptions
+            The checked options, the defaults where ``options`` names none.
 
         Raises
         ------
@@ -275,8 +292,8 @@ def validate_options(options) -> None:
             raise _refuse(name, f"one of {choices}", value)
     for name, (low, high) in INT_RANGES.items():
         setattr(options, name, check_int(name, getattr(options, name), low, high))
-    for name, (low, high, low_open) in REAL_RANGES.items():
-        setattr(options, name, check_real(name, getattr(options, name), low, high, low_open))
+    for name, (bottom, top, low_open) in REAL_RANGES.items():
+        setattr(options, name, check_real(name, getattr(options, name), bottom, top, low_open))
     if not isinstance(options.subtractive, (bool, np.bool_)):
         raise _refuse("subtractive", "True or False", options.subtractive)
     options.subtractive = bool(options.subtractive)
@@ -312,33 +329,50 @@ class StageReport:
 class SolveResult:
     """What a solve did.
 
-    Attributes
+    Parameters
     ----------
-    lights : list of Spotlight, the rig after the solve (the designer's lights if accepted)
-    objective : float, final exact f
-    history : list of float, exact f after every accepted stage (first entry: the start)
-    seconds : float, wall time of the whole solve
+    lights : list of Spotlight
+        The rig after the solve (the designer's lights if accepted).
+    objective : float
+        The final exact f.
+    history : list of float
+        Exact f after every accepted stage (first entry: the start).
+    seconds : float
+        Wall time of the whole solve.
     stages : list of StageReport
-    added, removed : int, lights added and removed
-    effects : Effects simulated
+        Every stage run, in order, with f before and after and its cost.
+    added : int
+        Lights the solve added.
+    removed : int
+        Lights it removed (pruned or merged).
+    effects : Effects
+        The lighting terms simulated.
     backend : str
+        The objective evaluator's name (``"numpy"``, ``"gpu"``).
     warnings : list of str
-    success : bool, threshold and compliance floor reached
-    compliance : dict, per stroke and per pen fraction of painted vertices that complied
-    evaluations : int, objective evaluations (gradient evaluations count once)
-    accepted : bool, whether the designer took these lights
+        What fell short (threshold, unmet strokes, a merge, a rejected rig), one line each.
+    success : bool
+        Whether the threshold and the compliance floor were reached.
+    compliance : dict
+        Per stroke and per pen, the fraction of painted vertices that complied.
+    evaluations : int
+        Objective evaluations (a gradient evaluation counts once).
+    method : {"fast", "paper"}
+        The optimiser the solve ran (:attr:`SolveOptions.method`).
+    accepted : bool
+        Whether the designer took these lights.
     """
 
-    lights: list
+    lights: list[Spotlight]
     objective: float
-    history: list
+    history: list[float]
     seconds: float
-    stages: list
+    stages: list[StageReport]
     added: int
     removed: int
-    effects: object
+    effects: Effects
     backend: str
-    warnings: list = field(default_factory=list)
+    warnings: list[str] = field(default_factory=list)
     success: bool = False
     compliance: dict = field(default_factory=dict)
     evaluations: int = 0
@@ -438,18 +472,18 @@ def minimize_stage(objective: Objective, options: SolveOptions, tick=None):
 
     if options.method == "paper":
 
-        def fun(x):
+        def exact_f(x):
             f = objective(x)
             consider(x, f)
             return f
 
-        def jac(x):
-            return paper_gradient(fun, x, fun(x), options.fd_step)
+        def exact_jac(x):
+            return paper_gradient(exact_f, x, exact_f(x), options.fd_step)
 
         optimize.minimize(
-            fun,
+            exact_f,
             x0,
-            jac=jac,
+            jac=exact_jac,
             method="CG",
             callback=callback,
             options={"maxiter": options.max_iter, "gtol": options.cg_gtol},
@@ -460,6 +494,7 @@ def minimize_stage(objective: Objective, options: SolveOptions, tick=None):
     bounds = params.bounds()
     has_grad = getattr(objective.backend, "has_gradient", False)
     resolution = getattr(objective.backend, "f_resolution", 0.0)
+    jac: bool | None  # True: fun returns (f, gradient); None: scipy differences fun
     for softness in options.softness_schedule:
         if has_grad:
 
@@ -560,12 +595,12 @@ class _Progress:
 class _Solve:
     """The fixed parts of one staged solve, passed to the stage functions."""
 
-    backend: object
-    frame: object
-    problem: object  # SolveProblem
+    backend: ObjectiveBackend
+    frame: Frame
+    problem: SolveProblem
     options: SolveOptions
     progress: _Progress
-    stages: list = field(default_factory=list)
+    stages: list[StageReport] = field(default_factory=list)
 
     def objective(self, rig, kinds, max_intensity=None) -> Objective:
         return Objective(self.backend, RigParameters(rig, self.frame, kinds, max_intensity))
@@ -591,16 +626,17 @@ class _Solve:
         obj = self.objective(rig, kinds, max_intensity)
         tick = self.progress.tick if self.progress.callback is not None else None
         shadows = getattr(getattr(self.backend, "problem", None), "shadows", None)
-        held = shadows is not None and hasattr(shadows, "hold")
-        if held:  # each light keeps the shadow map it starts with: f stays smooth to the optimiser
+        if not hasattr(shadows, "hold"):  # None, or a fixed array of factors
+            shadows = None
+        if shadows is not None:  # each light keeps its first map: f stays smooth to the optimiser
             shadows.hold()
         try:
             x, f = minimize_stage(obj, self.options, tick)
         finally:
-            if held:
+            if shadows is not None:
                 shadows.release()
         lights = obj.params.spotlights(x)
-        if held:  # the verdict on maps baked where the lights ended
+        if shadows is not None:  # the verdict on maps baked where the lights ended
             f = self.f(lights)
         seconds = time.perf_counter() - t
         return lights, f, self.backend.evaluations - e0, seconds
@@ -799,7 +835,7 @@ def staged_solve(
             StageReport("choice", start.f, best.f, 0, 0.0, True, "kept the moved lights")
         )
     best, removed = prune(run, best)
-    warnings = []
+    warnings: list[str] = []
     if options.max_lights is not None and len(best.lights) > options.max_lights:
         n_before = len(best.lights)
         best = merge_to_max_lights(run, best, warnings)
@@ -844,6 +880,7 @@ def merge_to_max_lights(run: _Solve, best: Candidate, warnings: list) -> Candida
     """
     center, reach = run.problem.prepared.center, light_reach(run.problem.prepared, best.lights)
     n_before, limit = len(best.lights), run.options.max_lights
+    assert limit is not None, "the merge stage runs only under a max_lights"
     merged = merge_lights(best.lights, limit, radius=run.problem.prepared.sphere_radius)
     f_merged = run.f(merged)
     refined, f_refined, evals, seconds = run.minimize(merged, [set(DOF_KINDS)] * len(merged))
