@@ -17,7 +17,9 @@ def _view(designer, window_size, lights=None):
     from .model.render import set_scene_lights
 
     p = pv.Plotter(off_screen=True, window_size=window_size)
-    p.ren_win.SetMultiSamples(0)
+    window = p.ren_win
+    assert window is not None  # a new plotter has its window until closed
+    window.SetMultiSamples(0)
     designer.add_to(p)
     if lights is not None:
         set_scene_lights(p, lights)

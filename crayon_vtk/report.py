@@ -150,8 +150,8 @@ class Report(scooby.Report):
         meta += auto_backend_rows()
         super().__init__(
             additional=additional,
-            core=CORE,
-            optional=OPTIONAL,
+            core=[*CORE],  # copies (scooby's lists may hold modules too)
+            optional=[*OPTIONAL],
             ncol=ncol,
             text_width=text_width,
             sort=sort,

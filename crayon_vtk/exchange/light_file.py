@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 import math
 from pathlib import Path
+from typing import Any
 
 from ..errors import CrayonError, LightFileError
 from ..files.safe_io import atomic_write, read_regular
@@ -244,9 +245,11 @@ def _parse_fixed(text: str, source: str) -> list:
         try:
             if not isinstance(entry, dict):
                 raise TypeError("not an object")
-            light = FixedLight(
-                **{k: tuple(v) if isinstance(v, list) else v for k, v in entry.items()}
-            )
+            # JSON values of any type: FixedLight checks each field
+            fields: dict[str, Any] = {
+                k: tuple(v) if isinstance(v, list) else v for k, v in entry.items()
+            }
+            light = FixedLight(**fields)
             numbers = [*light.position, *light.focal_point, light.intensity, *light.color]
             ok = light.kind in KINDS and all(math.isfinite(float(v)) for v in numbers)
         except (TypeError, ValueError):

@@ -123,7 +123,8 @@ def _ply_header_lines(data: bytes, path) -> tuple[list[str], int]:
     """The header's lines (without ``ply``) and the offset of the body after ``end_header``."""
     if not data.startswith(b"ply") or data[3:4] not in (b"\n", b"\r"):
         raise _refuse(path, "not a mesh: not a PLY file (no 'ply' first line)")
-    lines, pos = [], 0
+    lines: list[str] = []
+    pos = 0
     while True:
         end = data.find(b"\n", pos, MAX_PLY_HEADER)
         if end < 0:

@@ -270,6 +270,7 @@ _SUFFIXES = {"png": ".png", "jpeg": ".jpg", "bmp": ".bmp", "tiff": ".tif"}
 def _decode(data: bytes, kind: str, path) -> np.ndarray:
     """VTK decodes the checked bytes (a private copy: the file cannot change in between)."""
     from vtkmodules.util.numpy_support import vtk_to_numpy
+    from vtkmodules.vtkCommonCore import vtkCommand
     from vtkmodules.vtkIOImage import vtkImageReader2Factory
 
     with tempfile.TemporaryDirectory(prefix="crayon-picture-") as folder:
@@ -278,8 +279,8 @@ def _decode(data: bytes, kind: str, path) -> np.ndarray:
             f.write(data)
         reader = vtkImageReader2Factory.CreateImageReader2(copy)
         errors = []
-        reader.AddObserver("ErrorEvent", lambda *_: errors.append(True))
-        reader.GetExecutive().AddObserver("ErrorEvent", lambda *_: errors.append(True))
+        reader.AddObserver(vtkCommand.ErrorEvent, lambda *_: errors.append(True))
+        reader.GetExecutive().AddObserver(vtkCommand.ErrorEvent, lambda *_: errors.append(True))
         reader.SetFileName(copy)
         reader.Update()
         image = reader.GetOutput()

@@ -364,8 +364,8 @@ class ShadowMaps:
         self.light_actors = bool(light_actors)
         #: number of maps rendered so far (one per shadowing light per :meth:`factors` call)
         self.bakes = 0
-        self._window = None
-        self._renderer = None
+        self._window: vtkRenderWindow | None = None
+        self._renderer: vtkRenderer | None = None
 
     # -- the scene box and cameras ---------------------------------------------------------
     def scene_bounds(self, lights) -> np.ndarray:

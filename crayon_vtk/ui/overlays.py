@@ -155,10 +155,10 @@ class StrokeMarks:
         """Show the hit vertices of ``strokes`` (objects with ``.pen`` and ``.ids``)."""
         self.clear_pending()
         for pen in PENS:
-            ids = [np.asarray(s.ids, dtype=np.int64) for s in strokes if s.pen == pen]
-            if not ids:
+            per_stroke = [np.asarray(s.ids, dtype=np.int64) for s in strokes if s.pen == pen]
+            if not per_stroke:
                 continue
-            ids = np.unique(np.concatenate(ids))
+            ids = np.unique(np.concatenate(per_stroke))
             cloud = pv.PolyData(points[ids] + offset * normals[ids])
             actor = _flat_actor(cloud, PEN_COLORS[pen], points=True, point_size=4.0)
             self._plotter.add_actor(

@@ -47,7 +47,7 @@ from ..errors import CrayonError
 
 try:  # Qt is an optional dependency (the "qt" extra): fail only when the viewer is used.
     from pyvistaqt import QtInteractor
-    from qtpy import QtCore, QtWidgets
+    from qtpy import QtCore, QtGui, QtWidgets
 except ImportError as _exc:  # pragma: no cover - exercised only without the extra
     _QT_ERROR: ImportError | None = _exc
 else:
@@ -59,7 +59,8 @@ from . import plotter_component  # noqa: F401  (registers plotter.crayon)
 def _require_qt() -> None:
     if _QT_ERROR is not None:
         raise ImportError(
-            "the crayon viewer needs Qt: pip install 'crayon-vtk[qt]' (pyvistaqt and PyQt6)"
+            "the crayon viewer needs Qt: pip install 'crayon-vtk[qt]' (pyvistaqt, qtpy, PyQt6) "
+            "or 'crayon-vtk[pyside6]'"
         ) from _QT_ERROR
 
 
@@ -149,7 +150,10 @@ if _QT_ERROR is None:
             self._solves = SolveController(self, self._errors, self._update_enabled)
             menus = ViewerActions(self, self._errors)
             self._menus = menus
-            self.actions, self.toolbar, self.brush = menus.actions, menus.toolbar, menus.brush
+            # The documented ``actions`` dict shadows QWidget.actions() (public since 0.1, the
+            # tests and users index it); Qt's C++ side still reaches its own method.
+            self.actions: dict[str, QtGui.QAction] = menus.actions  # type: ignore[assignment]
+            self.toolbar, self.brush = menus.toolbar, menus.brush
             self._build_docks()
             self._parts = SceneParts(self.plotter, self.parts_panel, self._solves, self._errors)
             self.crayon.add_listener(self._on_crayon)
@@ -230,8 +234,14 @@ if _QT_ERROR is None:
             if event in ("designer", "lights"):
                 self._show_lights()
             if c.message:
-                self.statusBar().showMessage(c.message)
+                self._status_bar().showMessage(c.message)
             self._update_enabled()
+
+        def _status_bar(self) -> QtWidgets.QStatusBar:
+            """The window's status bar (QMainWindow.statusBar() makes it on first use)."""
+            bar = self.statusBar()
+            assert bar is not None
+            return bar
 
         def _show_lights(self) -> None:
             """The lights dock and the Shadows check mark show the designer's state."""
@@ -404,7 +414,7 @@ if _QT_ERROR is None:
             except (CrayonError, OSError) as exc:
                 self.show_error("Save lights", f"Cannot save {path}:\n{exc}")
                 return False
-            self.statusBar().showMessage(f"lights saved to {path}")
+            self._status_bar().showMessage(f"lights saved to {path}")
             return True
 
         def save_screenshot(self, path, *, window: bool = True) -> Path:
@@ -519,7 +529,9 @@ def run_viewer(mesh_path=None, argv=None) -> int:
             return 2
         if isinstance(mesh, list):
             mesh = mesh_path  # checked; the viewer reads the parts with their names
-    app = QtWidgets.QApplication.instance() or QtWidgets.QApplication(list(argv or sys.argv[:1]))
+    app: QtCore.QCoreApplication = QtWidgets.QApplication.instance() or QtWidgets.QApplication(
+        list(argv or sys.argv[:1])
+    )
     viewer = CrayonViewer(mesh)
     if mesh_path is not None:
         viewer.mesh_name = _label(mesh_path)

@@ -119,10 +119,12 @@ def crayon_key(event: dict) -> str | None:
 
     Examples
     --------
-    >>> crayon_key({"key": "Enter"}), crayon_key({"key": "q"})
-    ('Return', None)
+    >>> crayon_key({"key": "Enter"}), crayon_key({"key": "q"}), crayon_key({"key": ["Enter"]})
+    ('Return', None, None)
     """
     key = event.get("key")
+    if not isinstance(key, str):  # a browser's message: anything, even unhashable
+        return None
     key = BROWSER_KEYS.get(key, key)
     return key if key in KEYS else None
 
@@ -150,7 +152,7 @@ def _make_adapter_class():
             super().__init__(window, name, **kwargs)
             self._plotter = plotter
             self._on_change = on_change
-            self.refused = Counter()
+            self.refused: Counter[str] = Counter()
             self.lock = DragLock()
             self.max_pixel_count = MAX_PIXELS
 
@@ -262,7 +264,7 @@ class WebGate:
     def __init__(self, app):
         self.app = app
         self.secret = secrets.token_urlsafe(32)
-        self.refused = Counter()
+        self.refused: Counter[str] = Counter()
         self.proxy_prefix: str | None = None
         self._web = None  # wslink's aiohttp WebAppServer, once bound
         app.server.add_protocol_to_configure(self._configure)
@@ -283,8 +285,10 @@ class WebGate:
 
     def origin_ok(self, origin, host_header) -> bool:
         """Whether a handshake's ``Origin`` and ``Host`` headers may go on to the hello."""
-        port = self._web.get_port()
-        if origin_allowed(origin, host_header, self._web.host, port):
+        web = self._web
+        assert web is not None  # asked by the middleware that _bind installs
+        port = web.get_port()
+        if origin_allowed(origin, host_header, web.host, port):
             return True
         prefix = self.proxy_prefix
         return prefix is not None and proxied_origin_allowed(origin, host_header, port, prefix)
@@ -737,7 +741,8 @@ def show(
     _launch_in_kernel(app.server)
     src = app.gate.url("127.0.0.1") if prefix is None else app.gate.proxied_url(prefix)
     frame = IFrame(src, size[0] + 340, size[1] + 100)
-    frame.app = app
+    # the app rides on the IFrame, for the caller to stop it (documented under Returns)
+    frame.app = app  # type: ignore[attr-defined]
     return frame
 
 

@@ -102,7 +102,7 @@ class SolveState:
         queued, self.queued = self.queued, []
         self.solving = False
         changed = ticket.changes(d) if ticket is not None else []
-        if changed:
+        if ticket is not None and changed:
             ticket.discard()
         elif ticket is not None and result is not None:
             ticket.commit()

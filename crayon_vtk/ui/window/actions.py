@@ -43,7 +43,7 @@ class ViewerActions:
         self._window = window
         self._crayon = window.crayon
         self._errors = errors
-        self.actions: dict = {}
+        self.actions: dict[str, QtGui.QAction] = {}
         self._build_actions()
         self._build_toolbar()
         self._build_menus()

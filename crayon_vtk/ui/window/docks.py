@@ -104,9 +104,9 @@ class LightsPanel(QtWidgets.QScrollArea):
             layout.addWidget(box)
         layout.addStretch(1)
         self.setWidget(body)
-        self.setMinimumWidth(
-            body.sizeHint().width() + self.verticalScrollBar().sizeHint().width() + 4
-        )
+        scroll = self.verticalScrollBar()
+        assert scroll is not None  # a QScrollArea owns its scroll bars
+        self.setMinimumWidth(body.sizeHint().width() + scroll.sizeHint().width() + 4)
 
     @staticmethod
     def describe(light) -> str:
@@ -145,15 +145,17 @@ class PartsPanel(QtWidgets.QWidget):
     def __init__(self, on_color, on_visible, parent=None):
         super().__init__(parent)
         self._on_color, self._on_visible = on_color, on_visible
-        self.setLayout(QtWidgets.QVBoxLayout())
+        self._rows_layout = QtWidgets.QVBoxLayout()
+        self.setLayout(self._rows_layout)
         self.rows: list = []
 
     def show_parts(self, names, colors, visible) -> None:
-        layout = self.layout()
+        layout = self._rows_layout
         while layout.count():
             item = layout.takeAt(0)
-            if item.widget() is not None:
-                item.widget().deleteLater()
+            widget = item.widget() if item is not None else None
+            if widget is not None:
+                widget.deleteLater()
         self.rows = []
         for i, (name, rgb, shown) in enumerate(zip(names, colors, visible)):
             row = QtWidgets.QWidget()
