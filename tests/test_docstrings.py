@@ -38,6 +38,7 @@ CHECKS = frozenset(code for code in numpydoc_validate.ERROR_MSGS if code not in 
     "GL08"
 }
 
+
 def _api_modules() -> list[str]:
     """The modules docs/api.rst documents objects from (``crayon_vtk.model.scene``, ...)."""
     text = (ROOT / "docs" / "api.rst").read_text()
