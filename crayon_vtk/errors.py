@@ -79,8 +79,11 @@ class SceneWarning(CrayonWarning):
 
 
 class SolveWarning(CrayonWarning):
-    """A solve ended short of what was asked: threshold missed, strokes unmet, a merge raised
-    f, or its rig was rejected (one warning per entry of ``SolveResult.warnings``)."""
+    """A solve ended short of what was asked.
+
+    Its threshold was missed, strokes are unmet, a merge raised f, or its rig was rejected: one
+    warning per entry of ``SolveResult.warnings``.
+    """
 
 
 #: A frame in a file under this folder is the package's own: a warning skips it.

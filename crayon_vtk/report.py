@@ -121,7 +121,7 @@ def _describe(record: dict) -> str:
 
 
 class Report(scooby.Report):
-    """crayon-vtk's environment report, for bug reports (``print(Report())``).
+    """The environment of crayon-vtk, for bug reports (``print(Report())``).
 
     Parameters
     ----------
