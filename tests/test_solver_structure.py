@@ -179,3 +179,17 @@ def test_compliance_report_names_every_stroke_and_pen():
     assert set(res.compliance) == {"stroke 0 (bright)", "stroke 1 (dark)", "bright", "dark"}
     assert all(0.0 <= v <= 1.0 for v in res.compliance.values())
     assert res.compliance["bright"] >= cv.SolveOptions().compliance_floor
+
+
+def test_a_missed_stopping_test_names_the_part_that_failed():
+    """The warning says which test failed, never a false inequality ("0.069 > 0.08")."""
+    from crayon_vtk.solve.solver import SolveOptions, _unmet
+
+    opts = SolveOptions()
+    text = _unmet({"bright": 0.5, "dark": 0.9}, 0.069, opts)
+    assert text == "strokes are not met (bright 0.50 complying, below 0.8)"
+    assert "retain" not in text
+    text = _unmet({"bright": 0.95}, 0.12, opts)
+    assert text == "the rest of the model changed (retain error 0.120 > 0.08)"
+    both = _unmet({"dark": 0.1}, 0.5, opts)
+    assert both.startswith("strokes are not met (dark 0.10") and "retain error 0.500" in both

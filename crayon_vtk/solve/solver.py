@@ -843,9 +843,7 @@ def staged_solve(
     comp, success = run.judge(best.lights, best.f)
     if best.f < options.threshold and not success:
         warnings.append(
-            "f fell below the threshold but some strokes are not met (see compliance) or the "
-            f"rest of the model changed (retain error {run.retain_error(best.lights):.3f} > "
-            f"{options.retain_tolerance})"
+            "f fell below the threshold but " + _unmet(comp, run.retain_error(best.lights), options)
         )
     elif not success:
         warnings.append(f"threshold not reached: f = {best.f:.4f} (T_f = {options.threshold})")
@@ -862,6 +860,25 @@ def staged_solve(
         compliance=comp,
         warnings=warnings,
     )
+
+
+def _unmet(compliance: dict, retain_error: float, options: SolveOptions) -> str:
+    """Which part of the stopping test failed, in words (f itself passed)."""
+    floor = options.compliance_floor
+    short = [
+        f"{pen} {compliance[pen]:.2f}"
+        for pen in ("bright", "dark")
+        if pen in compliance and compliance[pen] < floor
+    ]
+    parts = []
+    if short:
+        parts.append(f"strokes are not met ({', '.join(short)} complying, below {floor:g})")
+    if retain_error > options.retain_tolerance:
+        parts.append(
+            f"the rest of the model changed (retain error {retain_error:.3f} > "
+            f"{options.retain_tolerance:g})"
+        )
+    return " and ".join(parts) or "the stopping test failed"
 
 
 def merge_to_max_lights(run: _Solve, best: Candidate, warnings: list) -> Candidate:
