@@ -70,6 +70,11 @@ class WebMessageError(InvalidArgumentError):
     """A web page's message (event, size, state write, RPC call) is malformed or not allowed."""
 
 
+class ExportError(CrayonError):
+    """A rig cannot be written in the asked format (e.g. a subtractive light, which glTF and
+    path tracers cannot carry); the message names the lights and what to do."""
+
+
 class CrayonWarning(UserWarning):
     """Base of every warning crayon-vtk issues (``warnings.simplefilter("ignore", ...)``)."""
 
