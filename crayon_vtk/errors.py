@@ -71,8 +71,11 @@ class WebMessageError(InvalidArgumentError):
 
 
 class ExportError(CrayonError):
-    """A rig cannot be written in the asked format (e.g. a subtractive light, which glTF and
-    path tracers cannot carry); the message names the lights and what to do."""
+    """A rig cannot be written in the asked format.
+
+    For example a subtractive light, which glTF and path tracers cannot carry; the message
+    names the lights and what to do.
+    """
 
 
 class CrayonWarning(UserWarning):
