@@ -127,7 +127,7 @@ def spot_fit(cone_deg: float, exponent: float) -> tuple[float, float, float]:
     --------
     >>> from crayon_vtk.exchange.mitsuba import spot_fit
     >>> cutoff, beam, rms = spot_fit(30.0, 0.0)  # no fall-off: a hard cone
-    >>> cutoff, beam > 29.9, rms < 0.01
+    >>> round(cutoff, 6), beam > 29.9, rms < 0.01
     (30.0, True, True)
     """
     cone = math.radians(cone_deg)
