@@ -10,11 +10,11 @@ so the designed rig holds from every view.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
-from .spotlight import Spotlight
+from .spotlight import Spotlight, optional_fields
 
 KINDS = ("scene", "camera", "headlight")
 #: A directional light is modelled as a positional one this many frame diagonals away:
@@ -47,6 +47,12 @@ class FixedLight:
         The spot exponent.
     attenuation : (3,) float, default: (1.0, 0.0, 0.0)
         Constant, linear and quadratic attenuation.
+    on : bool, default: True
+        VTK's switch: an off light is kept (and put back off by :meth:`to_vtk`), not modelled.
+    specular_color : (3,) float or None, default: None
+        The light's specular colour, None for ``color`` (VTK's shader ignores it).
+    shadow_attenuation : float, default: 1.0
+        VTK's ``ShadowAttenuation``: the share of the light a shadow blocks.
     """
 
     kind: str
@@ -58,10 +64,17 @@ class FixedLight:
     cone_angle: float = 30.0
     exponent: float = 1.0
     attenuation: tuple = (1.0, 0.0, 0.0)
+    on: bool = True
+    specular_color: tuple | None = None
+    shadow_attenuation: float = 1.0
 
     @classmethod
     def from_vtk(cls, light) -> FixedLight:
         """The fixed light a ``vtkLight`` is, its kind from VTK's light type.
+
+        A scene light is read where VTK renders it: position and focal point through its
+        transform matrix. A camera light keeps its camera-frame geometry (its renderer
+        replaces its matrix by the camera's at every render; :meth:`in_world` applies it).
 
         Parameters
         ----------
@@ -79,16 +92,24 @@ class FixedLight:
             kind = "camera"
         else:
             kind = "scene"
+        world = kind == "scene"
+        position = light.GetTransformedPosition() if world else light.GetPosition()
+        focal = light.GetTransformedFocalPoint() if world else light.GetFocalPoint()
+        color = tuple(light.GetDiffuseColor())
+        specular = tuple(light.GetSpecularColor())
         return cls(
             kind=kind,
-            position=tuple(light.GetPosition()),
-            focal_point=tuple(light.GetFocalPoint()),
+            position=tuple(position),
+            focal_point=tuple(focal),
             positional=bool(light.GetPositional()),
             intensity=float(light.GetIntensity()),
-            color=tuple(light.GetDiffuseColor()),
+            color=color,
             cone_angle=float(light.GetConeAngle()),
             exponent=float(light.GetExponent()),
             attenuation=tuple(light.GetAttenuationValues()),
+            on=bool(light.GetSwitch()),
+            specular_color=None if specular == color else specular,
+            shadow_attenuation=float(light.GetShadowAttenuation()),
         )
 
     def in_world(self, camera) -> FixedLight:
@@ -114,16 +135,11 @@ class FixedLight:
             m = camera.GetCameraLightTransformMatrix()
             pos = m.MultiplyPoint((*self.position, 1.0))[:3]
             focal = m.MultiplyPoint((*self.focal_point, 1.0))[:3]
-        return FixedLight(
-            "scene",
-            tuple(map(float, pos)),
-            tuple(map(float, focal)),
-            self.positional,
-            self.intensity,
-            self.color,
-            self.cone_angle,
-            self.exponent,
-            self.attenuation,
+        return replace(
+            self,
+            kind="scene",
+            position=tuple(map(float, pos)),
+            focal_point=tuple(map(float, focal)),
         )
 
     def as_spotlight(self, scale: float) -> Spotlight:
@@ -144,6 +160,11 @@ class FixedLight:
         """
         if self.kind != "scene":
             raise ValueError("place a camera light in the world first (in_world)")
+        kept = dict(
+            on=self.on,
+            specular_color=self.specular_color,
+            shadow_attenuation=self.shadow_attenuation,
+        )
         if self.positional:
             return Spotlight(
                 position=self.position,
@@ -153,6 +174,7 @@ class FixedLight:
                 exponent=self.exponent,
                 attenuation=self.attenuation,
                 color=self.color,
+                **kept,
             )
         direction = np.subtract(self.focal_point, self.position)
         direction = direction / np.linalg.norm(direction)
@@ -163,6 +185,7 @@ class FixedLight:
             intensity=self.intensity,
             cone_angle=180.0,
             color=self.color,
+            **kept,
         )
 
     def to_dict(self) -> dict:
@@ -173,7 +196,7 @@ class FixedLight:
         dict
             What :func:`crayon_vtk.exchange.light_file.load_fixed_lights` reads.
         """
-        return {
+        out = {
             "kind": self.kind,
             "position": list(self.position),
             "focal_point": list(self.focal_point),
@@ -184,6 +207,7 @@ class FixedLight:
             "exponent": self.exponent,
             "attenuation": list(self.attenuation),
         }
+        return {**out, **optional_fields(self)}
 
     def to_vtk(self):
         """A ``pv.Light`` of this kind with these parameters.
@@ -208,12 +232,14 @@ class FixedLight:
             attenuation_values=self.attenuation,
         )
         light.SetDiffuseColor(*self.color)
-        light.SetSpecularColor(*self.color)
+        light.SetSpecularColor(*(self.specular_color or self.color))
+        light.SetShadowAttenuation(self.shadow_attenuation)
+        light.SetSwitch(self.on)
         return light
 
 
 def split_lights(lights) -> tuple[list[Spotlight], list[FixedLight]]:
-    """Designable spotlights and fixed lights from ``vtkLight``s (switched-off ones dropped).
+    """Designable spotlights and fixed lights from ``vtkLight``s, each read as VTK renders it.
 
     Parameters
     ----------
@@ -225,7 +251,8 @@ def split_lights(lights) -> tuple[list[Spotlight], list[FixedLight]]:
     spots : list of Spotlight
         The positional scene lights, which a design may move.
     fixed : list of FixedLight
-        The others: camera lights, the headlight, directional lights.
+        The others: camera lights, the headlight, directional lights, and every light that
+        is off (kept off: not designed, not modelled, put back off by ``add_to``).
 
     Examples
     --------
@@ -239,9 +266,7 @@ def split_lights(lights) -> tuple[list[Spotlight], list[FixedLight]]:
     """
     spots, fixed = [], []
     for light in lights:
-        if not light.GetSwitch():
-            continue
-        if light.LightTypeIsSceneLight() and light.GetPositional():
+        if light.GetSwitch() and light.LightTypeIsSceneLight() and light.GetPositional():
             spots.append(Spotlight.from_vtk(light))
         else:
             fixed.append(FixedLight.from_vtk(light))

@@ -96,6 +96,46 @@ def _number(value, name: str, low: float, high: float, *, open_low: bool = False
     return value
 
 
+def _switch(value) -> bool:
+    if not isinstance(value, (bool, np.bool_)):
+        raise InvalidLightError(f"on must be True or False, got {value!r}")
+    return bool(value)
+
+
+def _specular(value, color: tuple) -> tuple | None:
+    """The specular colour, None where it is the diffuse ``color`` (so equality is exact)."""
+    if value is None:
+        return None
+    rgb = _vec3(value, "specular_color")
+    if min(rgb) < 0 or max(rgb) > 1:
+        raise InvalidLightError(f"specular_color components must lie in [0, 1], got {rgb}")
+    return None if rgb == color else rgb
+
+
+def optional_fields(light) -> dict:
+    """The switch, specular colour and shadow attenuation of ``light`` that differ from VTK's
+    defaults, as JSON-ready fields (files of lights without them stay as they were).
+
+    Parameters
+    ----------
+    light : Spotlight or FixedLight
+        A light with ``on``, ``specular_color`` and ``shadow_attenuation``.
+
+    Returns
+    -------
+    dict
+        Some of ``{"on": False, "specular_color": [r, g, b], "shadow_attenuation": a}``.
+    """
+    out: dict = {}
+    if not light.on:
+        out["on"] = False
+    if light.specular_color is not None:
+        out["specular_color"] = list(light.specular_color)
+    if light.shadow_attenuation != 1.0:
+        out["shadow_attenuation"] = light.shadow_attenuation
+    return out
+
+
 @dataclass(frozen=True)
 class Spotlight:
     """A positional VTK spotlight (scene light).
@@ -118,6 +158,18 @@ class Spotlight:
     color : (3,) float
         Diffuse colour of the light. The grey-scale model uses its luminance
         (:func:`luminance`); the colour model (:meth:`LightDesigner.colors`) all of it.
+    on : bool, default: True
+        VTK's switch. An off light adds nothing to the picture, so it adds nothing to the
+        model (:attr:`gray` is 0); :meth:`to_vtk` keeps it off.
+    specular_color : (3,) float or None, default: None
+        The light's specular colour, None for the diffuse ``color``. Kept for a round trip
+        only: VTK's shader lights the highlight with ``color * intensity`` too (its
+        ``lightColor`` uniform), so the model ignores it as VTK does.
+    shadow_attenuation : float, default: 1.0
+        VTK's ``ShadowAttenuation`` in [0, 1] (a C float, stored at its precision): the share
+        of the light a shadow blocks. The
+        shadow model (:class:`~crayon_vtk.model.shadow_map.ShadowMaps`) reads it from
+        :meth:`to_vtk`'s light.
 
     Examples
     --------
@@ -137,6 +189,9 @@ class Spotlight:
     exponent: float = 1.0
     attenuation: tuple = (1.0, 0.0, 0.0)
     color: tuple = field(default=(1.0, 1.0, 1.0))
+    on: bool = True
+    specular_color: tuple | None = None
+    shadow_attenuation: float = 1.0
 
     def __post_init__(self):
         pos = _vec3(self.position, "position")
@@ -160,6 +215,11 @@ class Spotlight:
         if min(color) < 0 or max(color) > 1:
             raise InvalidLightError(f"color components must lie in [0, 1], got {color}")
         object.__setattr__(self, "color", color)
+        object.__setattr__(self, "on", _switch(self.on))
+        object.__setattr__(self, "specular_color", _specular(self.specular_color, color))
+        shadow = _number(self.shadow_attenuation, "shadow_attenuation", 0.0, 1.0)
+        # vtkLight keeps it as a C float: stored so, from_vtk(to_vtk(s)) == s holds
+        object.__setattr__(self, "shadow_attenuation", float(np.float32(shadow)))
 
     # -- derived -------------------------------------------------------------------------
     @property
@@ -227,8 +287,11 @@ class Spotlight:
 
     @property
     def gray(self) -> float:
-        """Intensity times the colour's luminance: the grey-scale strength the model uses."""
-        return self.intensity * luminance(self.color)
+        """Intensity times the colour's luminance: the grey-scale strength the model uses.
+
+        0 for a light that is off (VTK skips it).
+        """
+        return self.intensity * luminance(self.color) if self.on else 0.0
 
     def replace(self, **changes) -> Spotlight:
         """A copy with some fields changed (validated again).
@@ -252,7 +315,7 @@ class Spotlight:
         Returns
         -------
         pyvista.Light
-            A new light, in world coordinates.
+            A new light, in world coordinates (no transform matrix), switched as :attr:`on`.
         """
         import pyvista as pv
 
@@ -268,12 +331,19 @@ class Spotlight:
         )
         # not color=: pv.Light rounds it to 8 bits, and from_vtk must be the exact inverse
         light.SetDiffuseColor(*self.color)
-        light.SetSpecularColor(*self.color)
+        light.SetSpecularColor(*(self.specular_color or self.color))
+        light.SetShadowAttenuation(self.shadow_attenuation)
+        light.SetSwitch(self.on)
         return light
 
     @classmethod
     def from_vtk(cls, light) -> Spotlight:
-        """The exact inverse of :meth:`to_vtk` for any positional ``vtkLight``.
+        """The exact inverse of :meth:`to_vtk`; any positional ``vtkLight`` where VTK renders it.
+
+        VTK lights with the light's position and focal point multiplied by its transform
+        matrix (``GetTransformedPosition``; a glTF node's matrix, one set by hand): so does
+        this light. It also keeps the switch, both colours and the shadow attenuation. A
+        camera light's matrix is the one its renderer gave it at the last render.
 
         Parameters
         ----------
@@ -297,13 +367,16 @@ class Spotlight:
                 "only positional lights can be designed; this vtkLight is directional"
             )
         return cls(
-            position=light.GetPosition(),
-            focal_point=light.GetFocalPoint(),
+            position=light.GetTransformedPosition(),
+            focal_point=light.GetTransformedFocalPoint(),
             intensity=light.GetIntensity(),
             cone_angle=light.GetConeAngle(),
             exponent=light.GetExponent(),
             attenuation=light.GetAttenuationValues(),
             color=light.GetDiffuseColor(),
+            on=bool(light.GetSwitch()),
+            specular_color=light.GetSpecularColor(),
+            shadow_attenuation=light.GetShadowAttenuation(),
         )
 
     # -- JSON ----------------------------------------------------------------------------
@@ -313,9 +386,10 @@ class Spotlight:
         Returns
         -------
         dict
-            Lists for the vectors, floats for the rest.
+            Lists for the vectors, floats for the rest; ``on``, ``specular_color`` and
+            ``shadow_attenuation`` only where they differ from their defaults.
         """
-        return {
+        out = {
             "position": list(self.position),
             "focal_point": list(self.focal_point),
             "intensity": self.intensity,
@@ -324,6 +398,7 @@ class Spotlight:
             "attenuation": list(self.attenuation),
             "color": list(self.color),
         }
+        return {**out, **optional_fields(self)}
 
 
 #: Spot styles: ``"soft"`` spots fade out before their cone edge (the default); ``"hard"``

@@ -143,7 +143,7 @@ class LightDesigner(DesignInputs, DesignSolving):
         start = coerce_lights(lights)
         if lights is None and self._view.renderer is not None:
             start, self.fixed_lights = split_lights(self.scene.lights)
-            lights = start if (start or self.fixed_lights) else None
+            lights = start if (start or any(f.on for f in self.fixed_lights)) else None
         self._lights = start if lights is not None else [self.default_light()]
         self._dofs = [{k: True for k in DOF_KINDS} for _ in self._lights]
         self.pending_strokes: list[Stroke] = []

@@ -198,7 +198,7 @@ class RigParameters:
         att = np.array([s.attenuation for s in src], dtype=float).reshape(-1, 3)
         att[:, 1] *= self.frame.scale
         att[:, 2] *= self.frame.scale**2
-        color = np.array([luminance(s.color) for s in src])
+        color = np.array([luminance(s.color) if s.on else 0.0 for s in src])  # off: VTK skips it
         is_spot = np.array([s.is_spot for s in src])
         low, high = np.radians([self._cone_bounds(s) for s in src]).reshape(-1, 2).T
         cone_used = np.where(is_spot, np.clip(cone, low, high), cone)
