@@ -1,4 +1,9 @@
-"""Lights JSON files: a versioned list of spotlights, validated whole before anything changes."""
+"""Lights JSON files: a versioned list of spotlights, validated whole before anything changes.
+
+The file's JSON Schema (draft 2020-12) ships beside this module (:data:`SCHEMA_FILE`,
+:func:`light_schema`): every file :func:`save_lights` writes validates against it, and every
+field the schema refuses the loaders refuse too, naming the field.
+"""
 
 from __future__ import annotations
 
@@ -9,6 +14,7 @@ from typing import Any
 
 from ..errors import CrayonError, LightFileError
 from ..files.safe_io import atomic_write, read_regular
+from ..model.material import Material
 from ..model.spotlight import Spotlight
 
 FORMAT = "crayon-vtk-lights"
@@ -17,6 +23,12 @@ VERSION = 1
 MAX_FILE_BYTES = 1 << 20
 #: Most spotlights, and most fixed lights, a file holds: save and load share the limit.
 MAX_LIGHTS = 64
+#: The JSON Schema of the file, for this file's :data:`VERSION`.
+SCHEMA_FILE = Path(__file__).with_name("light_file.schema.json")
+#: Longest ``name`` a light may carry (a label for people, read and ignored).
+MAX_NAME_CHARS = 200
+#: Keys a light may carry that the loader reads and drops: a :class:`Spotlight` has no name.
+_IGNORED_KEYS = {"name"}
 _LIGHT_KEYS = {
     "position",
     "focal_point",
@@ -25,8 +37,38 @@ _LIGHT_KEYS = {
     "exponent",
     "attenuation",
     "color",
-}
+    "on",
+    "specular_color",
+    "shadow_attenuation",
+} | _IGNORED_KEYS
 _REQUIRED = {"position", "focal_point", "intensity", "cone_angle"}
+_FIXED_KEYS = _LIGHT_KEYS | {"kind", "positional"}
+_FIXED_REQUIRED = {"kind", "position", "focal_point", "positional", "intensity", "color"}
+_TOP_KEYS = {"$schema", "format", "version", "lights", "fixed_lights", "material"}
+#: The JSON type each light field must have (the schema's ``type``); ``None`` where null is
+#: allowed too.
+_VECTORS = {"position", "focal_point", "attenuation", "color", "specular_color"}
+_NUMBERS = {"intensity", "cone_angle", "exponent", "shadow_attenuation"}
+_BOOLEANS = {"on", "positional"}
+_NULLABLE = {"specular_color"}
+
+
+def light_schema() -> dict:
+    """The JSON Schema (draft 2020-12) of the lights file this build reads and writes.
+
+    Returns
+    -------
+    dict
+        The schema; its ``$id`` and title name the file :data:`VERSION` it describes.
+
+    Examples
+    --------
+    >>> from crayon_vtk.exchange.light_file import light_schema, VERSION
+    >>> schema = light_schema()
+    >>> schema["properties"]["version"]["const"] == VERSION
+    True
+    """
+    return json.loads(SCHEMA_FILE.read_text(encoding="utf-8"))
 
 
 def lights_to_json(lights, material=None, extra: dict | None = None) -> str:
@@ -149,29 +191,87 @@ def parse_lights(text: str, source: str = "<string>") -> list[Spotlight]:
         raise LightFileError(
             f"{source}: unsupported version {version!r} (this build reads version {VERSION})"
         )
+    unknown_top = set(doc) - _TOP_KEYS
+    if unknown_top:
+        raise LightFileError(f"{source}: unknown top-level keys {sorted(unknown_top)}")
     entries = doc.get("lights")
     if not isinstance(entries, list):
         raise LightFileError(f"{source}: 'lights' must be a list")
     if len(entries) > MAX_LIGHTS:
         raise LightFileError(f"{source}: {len(entries)} lights exceed the limit of {MAX_LIGHTS}")
+    _check_material(doc, source)
     lights = []
     for i, entry in enumerate(entries):
-        if not isinstance(entry, dict):
-            raise LightFileError(f"{source}: light {i} must be an object")
-        missing = _REQUIRED - set(entry)
-        if missing:
-            raise LightFileError(f"{source}: light {i} lacks {sorted(missing)}")
-        unknown = set(entry) - _LIGHT_KEYS
-        if unknown:
-            raise LightFileError(f"{source}: light {i} has unknown keys {sorted(unknown)}")
-        for key, value in entry.items():
-            if isinstance(value, float) and not math.isfinite(value):
-                raise LightFileError(f"{source}: light {i} {key} is not finite")
+        what = f"{source}: light {i}"
+        _check_entry(entry, what, _REQUIRED, _LIGHT_KEYS)
+        fields = {k: v for k, v in entry.items() if k not in _IGNORED_KEYS}
         try:
-            lights.append(Spotlight(**entry))
+            lights.append(Spotlight(**fields))
         except CrayonError as exc:
-            raise LightFileError(f"{source}: light {i}: {exc}") from None
+            raise LightFileError(f"{what}: {exc}") from None
     return lights
+
+
+def _short(value) -> str:
+    """``repr(value)``, cut to a readable length (a hostile file's value may be huge)."""
+    text = repr(value)
+    return text if len(text) <= 60 else text[:57] + "..."
+
+
+def _is_number(value) -> bool:
+    """A finite JSON number (not a boolean, not an integer beyond a float's range)."""
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        return False
+    try:
+        return math.isfinite(float(value))
+    except OverflowError:
+        return False
+
+
+def _field_error(key: str, value) -> str | None:
+    """Why ``value`` cannot be light field ``key`` (its JSON type), or None."""
+    if key in _NULLABLE and value is None:
+        return None
+    if key in _VECTORS:
+        ok = isinstance(value, list) and len(value) == 3 and all(map(_is_number, value))
+        return None if ok else f"must be three finite numbers, got {_short(value)}"
+    if key in _NUMBERS:
+        return None if _is_number(value) else f"must be a finite number, got {_short(value)}"
+    if key in _BOOLEANS:
+        return None if isinstance(value, bool) else f"must be true or false, got {_short(value)}"
+    if key == "name" and not (isinstance(value, str) and len(value) <= MAX_NAME_CHARS):
+        return f"must be a string of at most {MAX_NAME_CHARS} characters"
+    return None
+
+
+def _check_entry(entry, what: str, required: set, allowed: set) -> None:
+    """Refuse a light entry that is not an object, lacks or adds keys, or has a field of the
+    wrong JSON type; the message names ``what`` and the field."""
+    if not isinstance(entry, dict):
+        raise LightFileError(f"{what} must be an object")
+    missing = required - set(entry)
+    if missing:
+        raise LightFileError(f"{what} lacks {sorted(missing)}")
+    unknown = set(entry) - allowed
+    if unknown:
+        raise LightFileError(f"{what} has unknown keys {sorted(unknown)}")
+    for key, value in entry.items():
+        why = _field_error(key, value)
+        if why is not None:
+            raise LightFileError(f"{what} {key} {why}")
+
+
+def _check_material(doc: dict, source: str) -> None:
+    """Refuse a ``material`` entry that :class:`Material` would not take."""
+    if "material" not in doc:
+        return
+    material = doc["material"]
+    if not isinstance(material, dict):
+        raise LightFileError(f"{source}: 'material' must be an object")
+    try:
+        Material.coerce(material)
+    except CrayonError as exc:
+        raise LightFileError(f"{source}: material: {exc}") from None
 
 
 def load_lights(path) -> list[Spotlight]:
@@ -242,21 +342,21 @@ def _parse_fixed(text: str, source: str) -> list:
         raise LightFileError(f"{source}: 'fixed_lights' must be a list of at most {MAX_LIGHTS}")
     out = []
     for i, entry in enumerate(entries):
+        what = f"{source}: fixed light {i} is malformed:"  # the field's name follows
+        _check_entry(entry, what, _FIXED_REQUIRED, _FIXED_KEYS)
+        if entry["kind"] not in KINDS:
+            raise LightFileError(
+                f"{what} kind must be one of {list(KINDS)}, got {_short(entry['kind'])}"
+            )
+        fields: dict[str, Any] = {
+            k: tuple(v) if isinstance(v, list) else v
+            for k, v in entry.items()
+            if k not in _IGNORED_KEYS
+        }
         try:
-            if not isinstance(entry, dict):
-                raise TypeError("not an object")
-            # JSON values of any type: FixedLight checks each field
-            fields: dict[str, Any] = {
-                k: tuple(v) if isinstance(v, list) else v for k, v in entry.items()
-            }
-            light = FixedLight(**fields)
-            numbers = [*light.position, *light.focal_point, light.intensity, *light.color]
-            ok = light.kind in KINDS and all(math.isfinite(float(v)) for v in numbers)
-        except (TypeError, ValueError):
-            ok = False
-        if not ok:
-            raise LightFileError(f"{source}: fixed light {i} is malformed: {entry!r}")
-        out.append(light)
+            out.append(FixedLight(**fields))
+        except (TypeError, ValueError) as exc:  # a field this build's FixedLight lacks
+            raise LightFileError(f"{what} {exc}") from None
     return out
 
 
