@@ -160,11 +160,6 @@ class FixedLight:
         """
         if self.kind != "scene":
             raise ValueError("place a camera light in the world first (in_world)")
-        kept = dict(
-            on=self.on,
-            specular_color=self.specular_color,
-            shadow_attenuation=self.shadow_attenuation,
-        )
         if self.positional:
             return Spotlight(
                 position=self.position,
@@ -174,7 +169,9 @@ class FixedLight:
                 exponent=self.exponent,
                 attenuation=self.attenuation,
                 color=self.color,
-                **kept,
+                on=self.on,
+                specular_color=self.specular_color,
+                shadow_attenuation=self.shadow_attenuation,
             )
         direction = np.subtract(self.focal_point, self.position)
         direction = direction / np.linalg.norm(direction)
@@ -185,7 +182,9 @@ class FixedLight:
             intensity=self.intensity,
             cone_angle=180.0,
             color=self.color,
-            **kept,
+            on=self.on,
+            specular_color=self.specular_color,
+            shadow_attenuation=self.shadow_attenuation,
         )
 
     def to_dict(self) -> dict:
