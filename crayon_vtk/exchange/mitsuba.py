@@ -377,7 +377,7 @@ def mitsuba_scene(
         }
     center = designer.prepared.center
     for i, light in enumerate(lights):
-        if light.intensity > 0:
+        if light.intensity > 0 and getattr(light, "on", True):  # an off light sheds none
             scene[f"light_{i + 1}"] = emitter(mi, light, center, gain)
     return scene
 
