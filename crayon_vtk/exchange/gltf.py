@@ -216,12 +216,16 @@ def _world_lights(designer, spots, camera) -> list:
     return [light for light in (*fixed, *spots) if getattr(light, "on", True)]
 
 
-def _lit_points(designer) -> np.ndarray:
-    """(n, 3) the model's vertices: where the intensity and range fits are measured."""
-    return np.asarray(designer.mesh.points, dtype=float)
+def _lit_points(designer) -> tuple[np.ndarray, np.ndarray]:
+    """(n, 3) the model's vertices and (n, 3) their normals: where the fits are measured."""
+    mesh = designer.mesh
+    normals = mesh.point_data.get("Normals")
+    if normals is None:
+        normals = mesh.compute_normals(cell_normals=False)["Normals"]
+    return np.asarray(mesh.points, dtype=float), np.asarray(normals, dtype=float)
 
 
-def add_lights(document: dict, lights, points) -> dict:
+def add_lights(document: dict, lights, surface) -> dict:
     """Add ``lights`` to a glTF ``document`` as ``KHR_lights_punctual`` lights and nodes.
 
     Parameters
@@ -230,8 +234,9 @@ def add_lights(document: dict, lights, points) -> dict:
         A glTF 2.0 document (changed in place).
     lights : sequence of Spotlight or FixedLight
         World lights of non-negative intensity (fixed lights placed by ``in_world``).
-    points : (n, 3) float
-        The lit vertices (the intensity, emission and range fits use them).
+    surface : tuple of (n, 3) float
+        The lit vertices and their unit normals (the intensity, emission and range fits use
+        them).
 
     Returns
     -------
@@ -239,9 +244,10 @@ def add_lights(document: dict, lights, points) -> dict:
         ``document``.
     """
     lights = list(lights)
+    points, normals = surface
     levels = [_material_levels(m) for m in document.get("materials", [])]
     ambient, diffuse = levels[0] if levels else (0.0, 1.0)
-    lit = _lit_values(lights, points)
+    lit = _lit_values(lights, points, normals)
     scale, emission = fit_pbr(ambient, diffuse, lit)
     for material, (a, _d) in zip(document.get("materials", []), levels):
         base = material["pbrMetallicRoughness"]["baseColorFactor"][:3]
@@ -265,15 +271,18 @@ def _material_levels(material: dict) -> tuple[float, float]:
     return float(extras.get("vtk_ambient", 0.0)), float(extras.get("vtk_diffuse", 1.0))
 
 
-def _lit_values(lights, points) -> np.ndarray:
-    """(n,) the light each vertex can get, ``sum I * spot * attenuation`` (a cosine of 1).
-
-    The normal's cosine is left out: the fit then covers every value from 0 up to it.
-    """
+def _lit_values(lights, points, normals) -> np.ndarray:
+    """(n,) the light each vertex gets, ``sum I * cos * spot * attenuation`` (VTK's diffuse)."""
     points = np.asarray(points, dtype=float)
     total = np.zeros(len(points))
     for light in lights:
-        total += light.intensity * _spot_falloff(light, points)
+        if _is_directional(light):
+            towards = np.broadcast_to(-_direction(light), points.shape)
+        else:
+            towards = np.asarray(light.position) - points
+            towards = towards / np.maximum(np.linalg.norm(towards, axis=1, keepdims=True), 1e-300)
+        cos = np.clip(np.einsum("ij,ij->i", normals, towards), 0.0, 1.0)
+        total += light.intensity * cos * _spot_falloff(light, points)
     return total
 
 
@@ -318,10 +327,10 @@ def fit_pbr(ambient: float, diffuse: float, lit) -> tuple[float, float]:
     """
     from scipy.optimize import least_squares
 
-    lit = np.asarray(lit, dtype=float)
-    top = float(np.max(lit)) if lit.size else 1.0
-    top = max(min(top, (1.0 - ambient) / max(diffuse, 1e-9)), 1e-6)
-    x = np.linspace(0.0, top, 256)
+    x = np.asarray(lit, dtype=float).reshape(-1)
+    if x.size == 0:
+        x = np.linspace(0.0, 1.0, 64)
+    x = np.minimum(x, (1.0 - ambient) / max(diffuse, 1e-9))  # Phong saturates there
     target = ambient + diffuse * x
     floor = PBR_IRRADIANCE * PBR_DIFFUSE_SHARE
 
@@ -330,7 +339,10 @@ def fit_pbr(ambient: float, diffuse: float, lit) -> tuple[float, float]:
         return np.minimum(linear ** (1.0 / GAMMA), 1.0) - target
 
     start = [math.pi * diffuse, max(ambient**GAMMA - floor, 0.0)]
-    fit = least_squares(residual, start, bounds=([0.0, 0.0], [np.inf, 1.0]))
+    # a robust loss: the measure is the median pixel, not the brightest highlight
+    fit = least_squares(
+        residual, start, bounds=([0.0, 0.0], [np.inf, 1.0]), loss="soft_l1", f_scale=2 / 255
+    )
     return float(fit.x[0]), float(fit.x[1])
 
 
@@ -355,6 +367,8 @@ def light_entry(light, scale: float, points) -> dict:
     entry: dict = {
         "color": [float(c) for c in light.color],
         "intensity": float(light.intensity * scale),
+        # what glTF cannot say, for a reader that wants VTK's light back
+        "extras": {"vtk_intensity": float(light.intensity), "vtk_exponent": float(light.exponent)},
     }
     if _is_directional(light):
         entry["type"] = "directional"
