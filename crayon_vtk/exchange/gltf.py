@@ -308,15 +308,15 @@ def fit_pbr(ambient: float, diffuse: float, lit) -> tuple[float, float]:
     Phong gives ``ambient + diffuse * x`` for a vertex receiving light ``x`` (intensity
     times cosine times spot); VTK's PBR of a white material gives
     ``(e + 0.03 * 0.96 + 0.96 * k * x / pi) ** (1 / 2.2)``. ``k`` and ``e >= 0`` minimise
-    the squared difference over ``x`` in ``[0, max(lit)]`` (every cosine of each vertex's
-    light), clipped where Phong saturates.
+    their difference (a robust loss: the measure is the median pixel) over the values ``x``
+    the scene's vertices get, clipped where Phong saturates.
 
     Parameters
     ----------
     ambient, diffuse : float
         The Phong material's coefficients.
     lit : (n,) float
-        The light each vertex gets at normal incidence (:func:`_lit_values`).
+        The light each vertex gets, cosine included (:func:`_lit_values`).
 
     Returns
     -------
