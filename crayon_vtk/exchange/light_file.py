@@ -207,7 +207,7 @@ def parse_lights(text: str, source: str = "<string>") -> list[Spotlight]:
         fields = {k: v for k, v in entry.items() if k not in _IGNORED_KEYS}
         try:
             lights.append(Spotlight(**fields))
-        except CrayonError as exc:
+        except (CrayonError, TypeError) as exc:  # TypeError: a field this build lacks
             raise LightFileError(f"{what}: {exc}") from None
     return lights
 

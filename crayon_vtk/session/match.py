@@ -217,32 +217,181 @@ def camera_from_position(camera_position, *, view_angle=30.0, parallel_scale=Non
 
 
 def read_camera_file(path):
-    """A ``vtkCamera`` and ``window_size`` from a camera JSON file.
+    """A ``vtkCamera`` and ``window_size`` from a camera file: crayon-vtk's JSON or ParaView's.
 
-    The file holds ``{"camera_position": [[x, y, z], [fx, fy, fz], [ux, uy, uz]],
+    crayon-vtk's JSON holds ``{"camera_position": [[x, y, z], [fx, fy, fz], [ux, uy, uz]],
     "window_size": [w, h]}`` (pyvista's ``plotter.camera_position`` and
     ``plotter.window_size``), optionally ``"view_angle"`` (degrees, default 30) and
-    ``"parallel_scale"`` (for a parallel projection).
+    ``"parallel_scale"`` (for a parallel projection). A ParaView ``.pvcc`` file (View >
+    Camera > Save Camera: the XML ``PVCameraConfiguration``, version 1.0) gives
+    ``CameraPosition``, ``CameraFocalPoint``, ``CameraViewUp``, ``CameraViewAngle`` and,
+    when ``CameraParallelProjection`` is 1, ``CameraParallelScale``; it holds no window size.
+    The kind is read from the content (XML starts with ``<``), not the file's name.
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        The camera file (at most :data:`MAX_CAMERA_FILE_BYTES`, a regular file).
 
     Returns
     -------
     camera : vtkCamera
+        The camera.
     window_size : tuple of int or None
+        ``(w, h)``; None when the file has none (every ``.pvcc`` file).
+
+    Raises
+    ------
+    InvalidArgumentError
+        An unreadable or oversized file, malformed JSON or XML, a DOCTYPE (refused: no entity
+        is ever expanded), a missing or malformed field (named).
+
+    Examples
+    --------
+    >>> import os, tempfile
+    >>> from crayon_vtk.session.match import read_camera_file
+    >>> path = os.path.join(tempfile.mkdtemp(), "cam.json")
+    >>> _ = open(path, "w").write('{"camera_position": [[0, 0, 5], [0, 0, 0], [0, 1, 0]]}')
+    >>> cam, size = read_camera_file(path)
+    >>> cam.GetPosition(), size
+    ((0.0, 0.0, 5.0), None)
     """
-    text = read_regular(path, MAX_CAMERA_FILE_BYTES, InvalidArgumentError)
+    data = read_regular(path, MAX_CAMERA_FILE_BYTES, InvalidArgumentError)
+    is_xml = data.lstrip(b"\xef\xbb\xbf \t\r\n").startswith(b"<")
+    spec = _pvcc_spec(data, path) if is_xml else _json_spec(data, path)
+    view_angle = spec.get("view_angle", 30.0)
+    if not _finite_number(view_angle) or not 0.0 < view_angle < 180.0:
+        raise InvalidArgumentError(
+            f"camera file {path}: view angle must be a number in (0, 180) degrees, "
+            f"got {view_angle!r}"
+        )
+    scale = spec.get("parallel_scale")
+    if scale is not None and (not _finite_number(scale) or scale <= 0):
+        raise InvalidArgumentError(
+            f"camera file {path}: parallel scale must be a positive number, got {scale!r}"
+        )
     try:
-        spec = json.loads(text)
-    except ValueError as exc:  # UnicodeDecodeError too
+        cam = camera_from_position(
+            spec["camera_position"], view_angle=view_angle, parallel_scale=scale
+        )
+    except InvalidArgumentError as exc:
+        raise InvalidArgumentError(f"camera file {path}: {exc}") from None
+    return cam, _window_size(spec.get("window_size"), path)
+
+
+#: Largest window side a camera file may ask for (pixels).
+MAX_WINDOW_SIDE = 16384
+#: The ``.pvcc`` properties read, and their element counts.
+PVCC_PROPERTIES = {
+    "CameraPosition": 3,
+    "CameraFocalPoint": 3,
+    "CameraViewUp": 3,
+    "CameraViewAngle": 1,
+    "CameraParallelScale": 1,
+    "CameraParallelProjection": 1,
+}
+_PVCC_REQUIRED = ("CameraPosition", "CameraFocalPoint", "CameraViewUp")
+
+
+def _finite_number(value) -> bool:
+    """A finite int or float (not a boolean)."""
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        return False
+    try:
+        return bool(np.isfinite(float(value)))
+    except OverflowError:
+        return False
+
+
+def _window_size(size, path) -> tuple[int, int] | None:
+    """``(w, h)`` from a camera file's ``window_size``, each an integer in [1, 16384]."""
+    if size is None:
+        return None
+    ok = isinstance(size, list) and len(size) == 2
+    ok = ok and all(isinstance(v, int) and not isinstance(v, bool) for v in size)
+    if not ok or not all(1 <= v <= MAX_WINDOW_SIDE for v in size):
+        raise InvalidArgumentError(
+            f"camera file {path}: window_size must be [width, height], integers in "
+            f"[1, {MAX_WINDOW_SIDE}], got {str(size)[:60]}"
+        )
+    return int(size[0]), int(size[1])
+
+
+def _json_spec(data: bytes, path) -> dict:
+    """The fields of crayon-vtk's JSON camera file."""
+    try:
+        spec = json.loads(data)
+    except (ValueError, RecursionError) as exc:  # UnicodeDecodeError too
         raise InvalidArgumentError(f"cannot read camera file {path}: {exc}") from None
     if not isinstance(spec, dict) or "camera_position" not in spec:
         raise InvalidArgumentError(f"camera file {path} needs a 'camera_position' entry")
-    cam = camera_from_position(
-        spec["camera_position"],
-        view_angle=spec.get("view_angle", 30.0),
-        parallel_scale=spec.get("parallel_scale"),
-    )
-    size = spec.get("window_size")
-    return cam, (tuple(int(v) for v in size) if size is not None else None)
+    return spec
+
+
+def _pvcc_spec(data: bytes, path) -> dict:
+    """The fields of a ParaView ``.pvcc`` camera file, in :func:`_json_spec`'s names."""
+    import xml.etree.ElementTree as ET
+
+    # A DOCTYPE is where entities are declared (expat expands internal ones): none is read.
+    if b"<!doctype" in data.lower() or b"<!entity" in data.lower():
+        raise InvalidArgumentError(f"camera file {path}: a DOCTYPE or ENTITY is not allowed")
+    try:
+        root = ET.fromstring(data)
+    except ET.ParseError as exc:
+        raise InvalidArgumentError(f"camera file {path}: not well-formed XML ({exc})") from None
+    if root.tag != "PVCameraConfiguration":
+        raise InvalidArgumentError(
+            f"camera file {path}: the root element must be PVCameraConfiguration "
+            f"(ParaView's Save Camera), got {root.tag[:60]!r}"
+        )
+    if root.get("version") != "1.0":
+        raise InvalidArgumentError(
+            f"camera file {path}: unsupported PVCameraConfiguration version "
+            f"{root.get('version')!r} (this build reads 1.0)"
+        )
+    values = _pvcc_values(root, path)
+    missing = [name for name in _PVCC_REQUIRED if name not in values]
+    if missing:
+        raise InvalidArgumentError(f"camera file {path} lacks {', '.join(missing)}")
+    spec: dict = {"camera_position": [values[name] for name in _PVCC_REQUIRED]}
+    if "CameraViewAngle" in values:
+        spec["view_angle"] = values["CameraViewAngle"][0]
+    if values.get("CameraParallelProjection", [0.0])[0] not in (0.0, 1.0):
+        raise InvalidArgumentError(f"camera file {path}: CameraParallelProjection must be 0 or 1")
+    if values.get("CameraParallelProjection", [0.0])[0] == 1.0:
+        if "CameraParallelScale" not in values:
+            raise InvalidArgumentError(
+                f"camera file {path}: a parallel projection needs CameraParallelScale"
+            )
+        spec["parallel_scale"] = values["CameraParallelScale"][0]
+    return spec
+
+
+def _pvcc_values(root, path) -> dict[str, list[float]]:
+    """``{property name: [values]}`` of the view proxy's camera properties in a ``.pvcc``."""
+    proxies = [p for p in root.iter("Proxy") if p.get("group") == "views"]
+    if len(proxies) != 1:
+        raise InvalidArgumentError(
+            f"camera file {path}: needs one view Proxy (group 'views'), found {len(proxies)}"
+        )
+    values: dict[str, list[float]] = {}
+    for prop in proxies[0].iter("Property"):
+        name = prop.get("name")
+        if name not in PVCC_PROPERTIES:
+            continue  # CenterOfRotation, RotationFactor: not the camera's
+        count = PVCC_PROPERTIES[name]
+        elements = {e.get("index"): e.get("value") for e in prop.iter("Element")}
+        try:
+            numbers = [float(elements[str(i)]) for i in range(count)]
+        except (KeyError, TypeError, ValueError):
+            numbers = []
+        if len(elements) != count or len(numbers) != count or not np.all(np.isfinite(numbers)):
+            raise InvalidArgumentError(
+                f"camera file {path}: {name} must hold {count} finite number(s) "
+                f"(Element index 0..{count - 1})"
+            )
+        values[name] = numbers
+    return values
 
 
 def write_camera_file(path, plotter) -> None:
