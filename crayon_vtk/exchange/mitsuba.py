@@ -387,10 +387,18 @@ def path_traced(designer, *, camera, window_size, spp: int = 64, seed: int = 0, 
 
     Parameters
     ----------
-    designer, camera, window_size, spp, seed
+    designer : LightDesigner
         As for :func:`mitsuba_scene`.
+    camera : pyvista.Camera or vtkCamera
+        The view.
+    window_size : (2,) int
+        Width and height in pixels.
+    spp : int, default: 64
+        Samples per pixel.
+    seed : int, default: 0
+        The sampler's seed.
     **options
-        ``max_depth``.
+        ``max_depth`` of :func:`mitsuba_scene`.
 
     Returns
     -------
@@ -419,6 +427,7 @@ def to_vtk_pixels(image, background=(0.0, 0.0, 0.0)) -> np.ndarray:
     Returns
     -------
     (h, w, 3) numpy.ndarray of uint8
+        The picture, row 0 at the top, as VTK's screenshot.
     """
     image = np.asarray(image, dtype=float)
     alpha = np.clip(image[..., 3:4], 0.0, 1.0)
