@@ -40,6 +40,9 @@ _LAZY = {
     "SolveOptions": ".solve.solver",
     "SolveResult": ".solve.solver",
     "Spotlight": ".model.spotlight",
+    "export_gltf": ".exchange.gltf",
+    "export_pvpython": ".exchange.pvpython",
+    "mitsuba_scene": ".exchange.mitsuba",
     "load_lights": ".exchange.light_file",
     "save_lights": ".exchange.light_file",
 }
@@ -70,7 +73,10 @@ __all__ = [
     "SolveWarning",
     "Spotlight",
     "WebMessageError",
+    "export_gltf",
+    "export_pvpython",
     "load_lights",
+    "mitsuba_scene",
     "save_lights",
 ]
 
@@ -86,7 +92,7 @@ _SUBMODULES = {
         "appearance", "camera", "material", "mesh", "pixel_probe", "raycast", "render",
         "scene", "scene_lights", "shading", "shadow_map", "spotlight", "strokes",
     )},
-    "light_file": ".exchange.light_file",
+    **{m: f".exchange.{m}" for m in ("gltf", "light_file", "mitsuba", "portable", "pvpython")},
     **{m: f".solve.{m}" for m in (
         "backends", "light_sphere", "objective", "problem", "sampling", "solver", "target",
         "visibility",

@@ -505,7 +505,7 @@ def rotation_to(direction) -> list[float]:
     Returns
     -------
     list of float
-        glTF's rotation order.
+        In the order glTF writes a rotation.
 
     Examples
     --------

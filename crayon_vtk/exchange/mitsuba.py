@@ -84,11 +84,24 @@ def _window(window_size) -> tuple[int, int]:
 
 # -- the spot's fall-off -----------------------------------------------------------------------
 def mitsuba_falloff(theta, cutoff: float | np.ndarray, beam: float | np.ndarray) -> np.ndarray:
-    """Mitsuba's spot fall-off at angles ``theta`` (radians, any shape).
+    """Mitsuba's spot fall-off at angles ``theta``.
 
-    1 inside ``beam``, linear in angle down to 0 at ``cutoff`` (both radians), 0 beyond
-    (read from Mitsuba 3.9's ``SpotLight::falloff_curve`` and checked against its
-    ``sample_direction``).
+    1 inside ``beam``, linear in angle down to 0 at ``cutoff``, 0 beyond (read from Mitsuba
+    3.9's ``SpotLight::falloff_curve`` and checked against its ``sample_direction``).
+
+    Parameters
+    ----------
+    theta : array_like of float
+        Angles from the spot's axis in radians, any shape.
+    cutoff : float or ndarray
+        The spot's ``cutoff_angle`` in radians.
+    beam : float or ndarray
+        The spot's ``beam_width`` in radians.
+
+    Returns
+    -------
+    ndarray
+        The fall-off in [0, 1], the shape of ``theta``.
     """
     theta = np.asarray(theta, dtype=float)
     width = np.maximum(np.asarray(cutoff) - np.asarray(beam), 1e-12)
@@ -179,7 +192,7 @@ def light_scale(light, center) -> float:
     return math.pi * d * d / (c0 + c1 * d + c2 * d * d)
 
 
-def emitter(mi, light, center, gain: float = 1.0) -> dict:
+def _emitter(mi, light, center, gain: float = 1.0) -> dict:
     """The Mitsuba emitter dict of one :class:`Spotlight` (``spot``, or ``point`` over 90 deg).
 
     ``gain`` multiplies the intensity (the part of ``Material.diffuse`` above an albedo of 1).
@@ -220,7 +233,7 @@ def _reflectance(designer, albedo: float):
     return {"type": "mesh_attribute", "name": "vertex_diffuse"}
 
 
-def bsdf(designer, albedo: float) -> dict:
+def _bsdf(designer, albedo: float) -> dict:
     """The surface's BSDF dict: ``diffuse``, or ``roughplastic`` if the material has specular.
 
     The plastic's lobe is Beckmann with ``alpha = sqrt(2 / (power + 2))``; its specular weight
@@ -243,7 +256,7 @@ def bsdf(designer, albedo: float) -> dict:
     }
 
 
-def mesh(mi, designer, surface: dict):
+def _mesh(mi, designer, surface: dict):
     """The designer's prepared mesh as an in-memory ``mitsuba.Mesh`` with its normals.
 
     Positions, triangles and the designer's vertex normals (VTK shades with these), and for a
@@ -275,7 +288,7 @@ def _ambient(designer, albedo: float) -> float:
     return ambient / reflect if reflect > 0 else 0.0
 
 
-def sensor(mi, camera, window_size, spp: int, seed: int) -> dict:
+def _sensor(mi, camera, window_size, spp: int, seed: int) -> dict:
     """The sensor dict of a ``vtkCamera``: perspective (or orthographic), film and sampler."""
     if not hasattr(camera, "GetViewAngle"):
         raise InvalidArgumentError(
@@ -365,8 +378,8 @@ def mitsuba_scene(
     scene: dict = {
         "type": "scene",
         "integrator": {"type": "path", "max_depth": max_depth, "hide_emitters": True},
-        "sensor": sensor(mi, camera, size, spp, seed),
-        "model": mesh(mi, designer, bsdf(designer, albedo)),
+        "sensor": _sensor(mi, camera, size, spp, seed),
+        "model": _mesh(mi, designer, _bsdf(designer, albedo)),
     }
     ambient = _ambient(designer, albedo)
     if ambient > 0:
@@ -378,7 +391,7 @@ def mitsuba_scene(
     center = designer.prepared.center
     for i, light in enumerate(lights):
         if light.intensity > 0 and getattr(light, "on", True):  # an off light sheds none
-            scene[f"light_{i + 1}"] = emitter(mi, light, center, gain)
+            scene[f"light_{i + 1}"] = _emitter(mi, light, center, gain)
     return scene
 
 
