@@ -133,6 +133,21 @@ def check_match(ns: dict, folder: Path) -> None:
     assert len(history) >= 2 and history[-1] < 0.7 * history[0], history
 
 
+def check_rigs(ns: dict, folder: Path) -> None:
+    """Rigs out: a physical rig, its glTF lights, a pvpython script, a path-traced picture."""
+    import json
+
+    d = ns["d"]
+    assert all(s.intensity >= 0 for s in d.lights) and len(d.lights) >= 1
+    doc = json.loads((folder / "pelvis.gltf").read_text())
+    lights = doc["extensions"]["KHR_lights_punctual"]["lights"]
+    assert len(lights) == len(d.lights)
+    compile((folder / "rig.py").read_text(), "rig.py", "exec")
+    picture = ns["picture"]
+    assert picture.shape == (96, 96, 4) and np.isfinite(picture).all()
+    assert picture[..., 3].mean() > 0.05  # the model covers part of the view
+
+
 #: a line that names the block -> what to assert after it ran
 CHECKS = {
     'd = cv.LightDesigner("pelvis.ply", material=': check_script,
@@ -140,6 +155,7 @@ CHECKS = {
     "d = p.crayon.enable()": check_scene,
     "p.enable_shadows()": check_shadows,
     "res = match_image(": check_match,
+    'cv.export_gltf(d, "pelvis.gltf"': check_rigs,
 }
 
 
