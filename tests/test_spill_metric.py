@@ -46,14 +46,19 @@ def _spot_on(centre, radius: float, intensity: float = 0.5) -> cv.Spotlight:
     return cv.Spotlight((x, y, HEIGHT), (x, y, 0.0), intensity=intensity, cone_angle=cone)
 
 
+def _renders(d, start, after, cameras):
+    """VTK's pixels of the top view with the ``start`` and the ``after`` rig."""
+    view = bs.ViewRender(d, cameras["top"])
+    try:
+        return view.read(start), view.read(after)
+    finally:
+        view.close()
+
+
 def _ring_moved(d, start, after, cameras, inner: float, outer: float) -> float:
     """Share of the seen vertices between ``inner`` and ``outer`` from the centre that moved
     by more than 16/255."""
-    view = bs.ViewRender(d, cameras["top"])
-    try:
-        before, later = view.read(start), view.read(after)
-    finally:
-        view.close()
+    before, later = _renders(d, start, after, cameras)
     r = np.linalg.norm(d.prepared.points[:, :2], axis=1)
     ring = before.interior & (r > inner) & (r < outer)
     return float(np.mean(np.abs(later.value[ring] - before.value[ring]) > bs.MOVED))
@@ -103,8 +108,9 @@ def test_far_blotch_is_its_share_of_the_far_model(plane):
     got = bs.measure_views(d, start, after, stroke, "bright", cameras)["top"]
     pm = d.prepared
     far = bs.far_mask(pm.points, stroke, pm.diagonal)
+    seen = _renders(d, start, after, cameras)[0].interior
     disc = np.linalg.norm(pm.points[:, :2] - centre, axis=1) < radius
-    expected = (far & disc).sum() / far.sum()  # vertices are uniform: the area share
+    expected = (far & disc & seen).sum() / (far & seen).sum()  # uniform vertices: area share
     assert got["spill"] == pytest.approx(expected, rel=0.15)
     assert got["region"] == pytest.approx(got["spill"], rel=0.05)  # one connected blotch
     assert got["region_mean"] > 0.9 * 0.5 * 0.98 * 255 - 5
