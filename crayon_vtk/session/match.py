@@ -23,6 +23,7 @@ from ..files.picture_file import read_picture_file
 from ..files.safe_io import read_regular
 from ..model.camera import world_to_display
 from ..model.raycast import first_hits
+from .working_copy import SolveTicket
 
 log = logging.getLogger(__name__)
 
@@ -747,54 +748,73 @@ def _match(designer, picture, camera, size, rounds, progress, tone, solve_option
         if tone == "fit"
         else [ToneCurve(background=bg)]
     )
+    look = (ids, seen, camera, rounds)
     if len(curves) > 1:
-        # One fixed point, two readings (gamma or gain): whole matches on scratch designers.
-        finals = []
+        # One fixed point, two readings (gamma or gain): a whole match on a copy for each.
+        tries = []
         for k, cand in enumerate(curves):
             report(f"trying tone gain {cand.gain:.3f} gamma {cand.gamma:.3f}", 0.05 + 0.3 * k)
-            scratch = _scratch(designer)
-            finals.append(_rounds(scratch, ids, seen, cand, camera, rounds, solve_options)[0][-1])
+            tries.append(_attempt(designer, cand, look, solve_options))
         # an exposure change is the common case: a gamma must explain the picture clearly better
-        curves = [curves[0] if finals[0] < GAMMA_MARGIN * finals[1] else curves[1]]
-    curve = curves[0]
-    report("matching", 0.6 if len(curves) > 1 else 0.05)
-    trial = _scratch(designer) if "spots" not in solve_options else None
-    history, done, stopped = _rounds(designer, ids, seen, curve, camera, rounds, solve_options)
-    if trial is not None and history[-1] > SOFT_GOOD_ENOUGH * history[0]:
+        pick = 0 if tries[0].final < GAMMA_MARGIN * tries[1].final else 1
+        best = tries[pick]
+        tries[1 - pick].ticket.discard()
+    else:
+        report("matching", 0.05)
+        best = _attempt(designer, curves[0], look, solve_options)
+    if "spots" not in solve_options and best.final > SOFT_GOOD_ENOUGH * best.history[0]:
         # The picture's spots may be hard-edged (VTK's default exponent 1), which soft spots
-        # cannot draw: hard spots are tried on a copy, and replace the soft rounds only when
-        # they end clearly closer to the picture (soft keeps the rig free of cone seams).
-        report("trying hard spots", 0.8)
-        hard = {**solve_options, "spots": "hard"}
-        if _rounds(trial, ids, seen, curve, camera, rounds, hard)[0][-1] < (
-            HARD_SPOT_MARGIN * history[-1]
-        ):
-            for _ in range(sum(r.kept for r in done)):
-                designer.undo()
-            history, done, stopped = _rounds(designer, ids, seen, curve, camera, rounds, hard)
+        # cannot draw: hard spots are tried from the same start, and are kept only when they
+        # end clearly closer to the picture (soft keeps the rig free of cone seams).
+        report("trying hard spots", 0.7)
+        hard = _attempt(designer, best.curve, look, {**solve_options, "spots": "hard"})
+        if hard.final < HARD_SPOT_MARGIN * best.final:
+            best, hard = hard, best
+        hard.ticket.discard()
+    best.ticket.commit()  # the designer takes the kept attempt's rig and history
     report("done", 1.0)
     return MatchResult(
         lights=designer.lights,
-        history=history,
-        rounds=done,
-        tone=curve,
+        history=best.history,
+        rounds=best.done,
+        tone=best.curve,
         n_compared=len(ids),
         seconds=time.perf_counter() - t0,
-        stopped=stopped,
+        stopped=best.stopped,
     )
 
 
-def _scratch(designer):
-    """A designer like ``designer`` (same mesh, lights, material, seed, eye) to try on."""
-    scratch = type(designer)(
-        designer.prepared,
-        lights=designer.lights,
-        material=designer.material,
-        seed=designer.seed,
-        backend=designer.backend,
-    )
-    scratch.eye = designer.eye.copy()
-    return scratch
+@dataclass
+class _Attempt:
+    """One whole match on a working copy of the designer (committed only if it is kept)."""
+
+    ticket: SolveTicket
+    curve: ToneCurve
+    history: list
+    done: list
+    stopped: str
+
+    @property
+    def final(self) -> float:
+        """The error to the picture it ends at."""
+        return self.history[-1]
+
+
+def _attempt(designer, curve, look, solve_options) -> _Attempt:
+    """The rounds of ``look`` (ids, seen, camera, rounds) for ``curve`` on a working copy.
+
+    Every attempt of a match starts from the designer's own state, and the kept one is
+    committed rather than run again; the designer keeps the backend the copy made, so the
+    attempts after it share it."""
+    ticket = SolveTicket(designer)
+    ids, seen, camera, rounds = look
+    try:
+        out = _rounds(ticket.work, ids, seen, curve, camera, rounds, solve_options)
+    except BaseException:
+        ticket.discard()
+        raise
+    ticket.keep_caches()
+    return _Attempt(ticket, curve, *out)
 
 
 def _rounds(designer, ids, seen, curve, camera, rounds, solve_options):
