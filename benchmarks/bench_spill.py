@@ -25,7 +25,7 @@ On each view, over the interior pixels (:func:`crayon_vtk.model.pixel_probe.read
     share of the visible painted vertices whose pixel moved the asked way by at least
     :data:`MET_MARGIN` (NaN where the view sees none of the stroke).
 
-Run ``python -m benchmarks.bench_spill [--seed 0] [--n 100]`` (about 8 minutes on 2 shared
+Run ``python -m benchmarks.bench_spill [--seed 0] [--n 200]`` (about 4 minutes on 2 shared
 cores); it writes ``benchmarks/results/spill.md``, ``spill_cases.csv`` and ``spill.png``
 (spill vs strokes met per scene and view). ``--out DIR`` writes elsewhere.
 """
@@ -372,7 +372,7 @@ CHOSEN = [
 ]
 
 
-def stroke_centre(scene: Scene, pixels: VertexPixels, prepared, eye) -> int:
+def stroke_centre(scene: Scene, pixels: VertexPixels, prepared, eye) -> int | None:
     """A visible front-facing vertex to paint around: among the darkest 40% (bright pen) or
     the brightest 40% (dark pen) of the view, so that the stroke asks for a change VTK can
     show; drawn from ``scene.centre_seed`` (a chosen case, -1: the 20th percentile for
@@ -380,13 +380,16 @@ def stroke_centre(scene: Scene, pixels: VertexPixels, prepared, eye) -> int:
 
     Returns
     -------
-    int
-        The vertex id.
+    int or None
+        The vertex id; None when the view sees no front-facing interior vertex (a sheet seen
+        edge-on or from its back).
     """
     to_eye = eye[None, :] - prepared.points
     to_eye /= np.linalg.norm(to_eye, axis=1, keepdims=True)
     front = np.einsum("ij,ij->i", prepared.normals, to_eye) > FRONT_COS
     ok = np.flatnonzero(pixels.interior & front)
+    if ok.size == 0:
+        return None
     value = pixels.value[ok]
     if scene.centre_seed < 0:
         rank = np.argsort(value)
@@ -405,7 +408,8 @@ def run_scene(scene: Scene) -> list[dict]:
     Returns
     -------
     list of dict
-        One row per view: the scene, the solve (seconds, lights) and :data:`FIELDS`.
+        One row per view: the scene, the solve (seconds, lights) and :data:`FIELDS`; empty
+        when the design view has nothing to paint (:func:`stroke_centre`).
     """
     prepared = harness.prepared_mesh(scene.mesh)
     designer = cv.LightDesigner(prepared, backend="numpy", seed=0)
@@ -418,6 +422,8 @@ def run_scene(scene: Scene) -> list[dict]:
     finally:
         view.close()
     centre = stroke_centre(scene, pixels, prepared, eye)
+    if centre is None:
+        return []
     allowed = pixels.visible.copy()
     ids = harness.grow_patch(prepared, centre, allowed, STROKE_RADIUS * prepared.diagonal)
     designer.eye = eye.copy()
@@ -572,8 +578,29 @@ def plot(rows: list[dict], path: Path) -> None:
     plt.close(fig)
 
 
-def write_report(rows, chosen, seed: int, n: int, seconds: float, out: Path) -> None:
+@dataclass
+class Report:
+    """What a run measured: per-view rows of the drawn scenes and of the chosen cases, the
+    scenes skipped, the seed, the number of scenes drawn, and the run's seconds."""
+
+    rows: list
+    chosen: list
+    skipped: list
+    seed: int
+    n: int
+    seconds: float
+
+
+def write_report(report: Report, out: Path) -> None:
     """Write ``spill.md``, ``spill_cases.csv`` and ``spill.png`` under ``out``."""
+    rows, chosen, seed, n, seconds = (
+        report.rows,
+        report.chosen,
+        report.seed,
+        report.n,
+        report.seconds,
+    )
+    skipped = ", ".join(f"{s.label} ({s.mesh})" for s in report.skipped) or "none"
     out.mkdir(parents=True, exist_ok=True)
     with open(out / "spill_cases.csv", "w", newline="") as f:
         writer = csv.DictWriter(f, fieldnames=COLUMNS)
@@ -586,7 +613,8 @@ def write_report(rows, chosen, seed: int, n: int, seconds: float, out: Path) -> 
         "",
         f"`python -m benchmarks.bench_spill --seed {seed} --n {n}` at commit `{git_state()}`, "
         f"{time.strftime('%Y-%m-%d')}, {seconds / 60:.1f} min on 2 shared cores (llvmpipe). "
-        f"{n} drawn scenes on {len(meshes)} meshes; the solver is today's (default options, "
+        f"{n} drawn scenes on {len(meshes)} meshes (skipped, nothing front-facing seen: "
+        f"{skipped}); the solver is today's (default options, "
         "numpy backend, default rig). Definitions: `benchmarks/bench_spill.py`'s docstring.",
         "",
         "Spill: share of the visible unpainted vertices farther than 0.2 diagonals from the "
@@ -618,14 +646,19 @@ def main(argv=None) -> int:
     """Run the drawn scenes and the chosen cases; print one line per scene; write the report."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--n", type=int, default=100)
+    parser.add_argument("--n", type=int, default=200)
     parser.add_argument("--out", type=Path, default=RESULTS)
     args = parser.parse_args(argv)
     print(f"seed {args.seed}, {args.n} scenes", flush=True)
     t0 = time.perf_counter()
     rows: list[dict] = []
+    skipped = []
     for scene in draw_scenes(args.seed, args.n):
         got = run_scene(scene)
+        if not got:
+            skipped.append(scene)
+            print(f"{scene.label} {scene.mesh}: nothing front-facing to paint, skipped")
+            continue
         rows += got
         spills = " ".join(f"{g['view']} {100 * g['spill']:.1f}%" for g in got)
         print(
@@ -634,7 +667,8 @@ def main(argv=None) -> int:
             flush=True,
         )
     chosen = [r for scene in CHOSEN for r in run_scene(scene)]
-    write_report(rows, chosen, args.seed, args.n, time.perf_counter() - t0, args.out)
+    report = Report(rows, chosen, skipped, args.seed, args.n, time.perf_counter() - t0)
+    write_report(report, args.out)
     return 0
 
 
