@@ -227,3 +227,29 @@ def test_match_keeps_the_users_pending_strokes_and_does_not_solve_them(scene):
     with pytest.raises(InvalidPictureError):  # a match that fails keeps them too
         d.match_image(picture[:50], **kw)
     assert pending() == before
+
+
+def test_each_attempt_is_solved_once_and_the_kept_one_is_committed(scene, monkeypatch):
+    """Issue 28: the hard-spot attempt that wins is taken as it is, not solved again on the
+    designer (that rerun doubled the time of most pictures); every solve belongs to one
+    reported attempt, and undo walks back the kept attempt's rounds."""
+    pm, camera, picture, _ = scene
+    solves = []
+    real = cv.LightDesigner._solve_transaction
+
+    def counted(self, progress, options):
+        solves.append(options.get("spots", self.spots))
+        return real(self, progress, options)
+
+    monkeypatch.setattr(cv.LightDesigner, "_solve_transaction", counted)
+    d = cv.LightDesigner(pm, seed=0, backend="numpy")
+    start = d.lights
+    res = match_image(d, picture, camera=camera, window_size=WINDOW)
+    assert [a.spots for a in res.attempts] == ["soft", "hard"]
+    assert len(solves) == sum(a.solves for a in res.attempts)
+    assert solves == ["soft"] * res.attempts[0].solves + ["hard"] * res.attempts[1].solves
+    (kept,) = [a for a in res.attempts if a.kept]
+    assert kept.solves == len(res.rounds) and kept.error == res.history[-1]
+    for _ in (r for r in res.rounds if r.kept):
+        assert d.undo()
+    assert d.lights == start and not d.can_undo

@@ -12,7 +12,7 @@ from __future__ import annotations
 import json
 import logging
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -96,6 +96,26 @@ class MatchRound:
     solve: object = None  # the round's SolveResult
 
 
+@dataclass(frozen=True)
+class MatchAttempt:
+    """One whole match that :func:`match_image` tried on a working copy of the designer.
+
+    Attributes
+    ----------
+    tone : ToneCurve, the reading of the picture it matched
+    spots : str, the style of its new lights ("soft" or "hard")
+    solves : int, the rounds it solved (one solve each)
+    error : float, its error to the picture at the end (picture units)
+    kept : bool, whether the designer took its rig (one attempt of a match is kept)
+    """
+
+    tone: ToneCurve
+    spots: str
+    solves: int
+    error: float
+    kept: bool
+
+
 @dataclass
 class MatchResult:
     """What :func:`match_image` did.
@@ -110,6 +130,8 @@ class MatchResult:
     n_compared : int, visible vertices compared with the picture
     seconds : float
     stopped : str, why the loop ended
+    attempts : list of MatchAttempt, every whole match tried (tone readings, hard spots), in
+        order; the kept one's rounds are ``rounds``
     """
 
     lights: list
@@ -119,6 +141,7 @@ class MatchResult:
     n_compared: int
     seconds: float
     stopped: str = ""
+    attempts: list = field(default_factory=list)
 
     @property
     def reduction(self) -> float:
@@ -749,29 +772,30 @@ def _match(designer, picture, camera, size, rounds, progress, tone, solve_option
         else [ToneCurve(background=bg)]
     )
     look = (ids, seen, camera, rounds)
+    tried = []
     if len(curves) > 1:
         # One fixed point, two readings (gamma or gain): a whole match on a copy for each.
-        tries = []
         for k, cand in enumerate(curves):
             report(f"trying tone gain {cand.gain:.3f} gamma {cand.gamma:.3f}", 0.05 + 0.3 * k)
-            tries.append(_attempt(designer, cand, look, solve_options))
+            tried.append(_attempt(designer, cand, look, solve_options))
         # an exposure change is the common case: a gamma must explain the picture clearly better
-        pick = 0 if tries[0].final < GAMMA_MARGIN * tries[1].final else 1
-        best = tries[pick]
-        tries[1 - pick].ticket.discard()
+        best = tried[0] if tried[0].final < GAMMA_MARGIN * tried[1].final else tried[1]
     else:
         report("matching", 0.05)
         best = _attempt(designer, curves[0], look, solve_options)
+        tried.append(best)
     if "spots" not in solve_options and best.final > SOFT_GOOD_ENOUGH * best.history[0]:
         # The picture's spots may be hard-edged (VTK's default exponent 1), which soft spots
         # cannot draw: hard spots are tried from the same start, and are kept only when they
         # end clearly closer to the picture (soft keeps the rig free of cone seams).
         report("trying hard spots", 0.7)
-        hard = _attempt(designer, best.curve, look, {**solve_options, "spots": "hard"})
-        if hard.final < HARD_SPOT_MARGIN * best.final:
-            best, hard = hard, best
-        hard.ticket.discard()
-    best.ticket.commit()  # the designer takes the kept attempt's rig and history
+        tried.append(_attempt(designer, best.curve, look, {**solve_options, "spots": "hard"}))
+        if tried[-1].final < HARD_SPOT_MARGIN * best.final:
+            best = tried[-1]
+    for attempt in tried:
+        if attempt is not best:
+            attempt.ticket.discard()
+    best.ticket.commit()  # the designer takes the kept attempt's rig and history, not a rerun
     report("done", 1.0)
     return MatchResult(
         lights=designer.lights,
@@ -781,6 +805,7 @@ def _match(designer, picture, camera, size, rounds, progress, tone, solve_option
         n_compared=len(ids),
         seconds=time.perf_counter() - t0,
         stopped=best.stopped,
+        attempts=[a.summary(a is best) for a in tried],
     )
 
 
@@ -790,6 +815,7 @@ class _Attempt:
 
     ticket: SolveTicket
     curve: ToneCurve
+    spots: str
     history: list
     done: list
     stopped: str
@@ -798,6 +824,10 @@ class _Attempt:
     def final(self) -> float:
         """The error to the picture it ends at."""
         return self.history[-1]
+
+    def summary(self, kept: bool) -> MatchAttempt:
+        """What the result reports of it."""
+        return MatchAttempt(self.curve, self.spots, len(self.done), self.final, kept)
 
 
 def _attempt(designer, curve, look, solve_options) -> _Attempt:
@@ -814,7 +844,8 @@ def _attempt(designer, curve, look, solve_options) -> _Attempt:
         ticket.discard()
         raise
     ticket.keep_caches()
-    return _Attempt(ticket, curve, *out)
+    spots = designer.solve_options(**solve_options).spots
+    return _Attempt(ticket, curve, spots, *out)
 
 
 def _rounds(designer, ids, seen, curve, camera, rounds, solve_options):
